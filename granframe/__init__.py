@@ -6,13 +6,14 @@ substrate model and a boundary — and run it. All quantities are SI (m, s, kg, 
 
 __version__ = "0.1.0"
 
-from .errors import InelasticCollapseError
+from .core.errors import InelasticCollapseError
 from .physics.boundary import Periodic, Walls
 from .physics.collision import ConstantRestitution, VelocityDependentRestitution
 from .physics.substrate import NoSubstrate, RollingFriction, RollingKineticFriction
 from .simulation import Observer, Simulation
-from .state import State
-from .strategies import Boundary, CollisionRule, Scheduler, SubstrateModel
+from .core.state import State
+from .engine.scheduler import Scheduler
+from .physics.base import Boundary, CollisionRule, SubstrateModel
 from .initial import lattice_state, paper_initial_state, thermalize
 from .config import ConfigError, load_config
 

@@ -32,7 +32,7 @@ def _user_errors(func):
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from .errors import InelasticCollapseError
+        from .core.errors import InelasticCollapseError
 
         try:
             return func(*args, **kwargs)
@@ -225,7 +225,7 @@ def describe_plugins() -> list[dict]:
     """``registry.describe_all()`` if the registry has it, else the same listing built here."""
     import attrs
 
-    from . import registry
+    from .physics import registry
 
     describe_all = getattr(registry, "describe_all", None)
     if describe_all is not None:

@@ -1,7 +1,7 @@
 """Run configuration: one TOML file that describes a run completely.
 
 ``load_config(path_or_dict)`` parses TOML (``tomllib``) and structures it with cattrs into the
-attrs classes below; strategies are named by their registry names (``granframe.registry``) and
+attrs classes below; strategies are named by their registry names (``granframe.physics.registry``) and
 take the attrs fields of their classes as parameters. Unknown keys, wrong types and out-of-range
 values raise :class:`ConfigError`, a one-line message that names the key path. ``to_toml(cfg)``
 writes the complete resolved configuration back; every output file carries it, so an output is a
@@ -22,13 +22,13 @@ import attrs
 import cattrs
 from cattrs.errors import ClassValidationError, ForbiddenExtraKeysError, IterableValidationError
 
-from . import registry
+from .physics import registry
 from .physics.boundary import Walls
 from .physics.collision import VelocityDependentRestitution
 from .physics.substrate import RollingKineticFriction
 from .simulation import Simulation
-from .strategies import Boundary, CollisionRule, Strategy, SubstrateModel
-from .validation import in_range, non_negative, one_of, positive
+from .physics.base import Boundary, CollisionRule, Strategy, SubstrateModel
+from .core.validation import in_range, non_negative, one_of, positive
 
 
 class ConfigError(ValueError):

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .state import State
+from .core.state import State
 
 
 def lattice_state(n: int, size=(0.25, 0.25), radius: float = 0.0025, rms_speed: float = 0.4, seed=None,

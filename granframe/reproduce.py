@@ -25,7 +25,7 @@ import attrs
 import numpy as np
 
 from . import appendix as A
-from . import layout as L
+from .core import layout as L
 from .analysis import (
     Recorder,
     dissipation_rate,
@@ -39,7 +39,7 @@ from .analysis import (
 )
 from .analysis.speeds import MODELS
 from .config import load_config, parse_toml, with_overrides
-from .errors import InelasticCollapseError
+from .core.errors import InelasticCollapseError
 from .initial import paper_initial_state
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "examples" / "paper"

@@ -7,11 +7,12 @@ from typing import Callable
 
 import numpy as np
 
-from . import layout as L
+from .core import layout as L
 from .engine import status as S
-from .errors import InelasticCollapseError
-from .state import State
-from .strategies import Boundary, CollisionRule, Scheduler, SubstrateModel
+from .core.errors import InelasticCollapseError
+from .core.state import State
+from .engine.scheduler import Scheduler
+from .physics.base import Boundary, CollisionRule, SubstrateModel
 
 
 #: largest overlap accepted in a start state, as a fraction of the pair's contact distance
@@ -89,7 +90,7 @@ class Simulation:
     scheduler : ``"compiled"`` (default), ``"reference"`` (pure Python, O(N²)) or a Scheduler.
     collapse_dt, collapse_count : a sphere that collides more than ``collapse_count`` times in a row
         at intervals shorter than ``collapse_dt`` (s) signals an inelastic collapse
-        (:class:`~granframe.errors.InelasticCollapseError`).
+        (:class:`~granframe.core.errors.InelasticCollapseError`).
     stop_ratio : ``run(until_rest=True)`` also stops once E/E0 < stop_ratio (the paper: 1e-10).
     """
 

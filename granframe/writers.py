@@ -125,7 +125,7 @@ class RunSession:
     def resume(cls, out: Path, quiet=False) -> Path:
         from .config import load_config, parse_toml
         from .io import checkpoint, h5md
-        from .state import State
+        from .core.state import State
 
         ckpt = checkpoint.load(checkpoint.checkpoint_path(out))
         if ckpt["status"] == "finished" and h5md.run_status(out) == "finished":

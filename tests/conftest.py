@@ -47,7 +47,7 @@ def slow_sizes(small, full):
 
 
 def table(positions, velocities, spins=None, radius=A, mass=None):
-    """A particle table (see granframe.layout) for direct kernel calls."""
+    """A particle table (see granframe.core.layout) for direct kernel calls."""
     return np.ascontiguousarray(gf.State(positions, velocities, spins, radius=radius, mass=mass).table.copy())
 
 

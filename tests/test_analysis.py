@@ -7,7 +7,7 @@ import pytest
 
 import granframe as gf
 from granframe import analysis as an
-from granframe.layout import REST, ROLL, SLIP
+from granframe.core.layout import REST, ROLL, SLIP
 
 
 # ----------------------------------------------------------------------------- spatial

@@ -8,7 +8,7 @@ import pytest
 
 import granframe as gf
 from granframe import appendix as A
-from granframe.layout import ROLL
+from granframe.core.layout import ROLL
 
 # exact values of the model (physics notes): Table II and the α = 1, β = −1 pair averages
 EXACT = [

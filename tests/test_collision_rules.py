@@ -25,7 +25,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import granframe as gf
-from granframe import layout as L
+from granframe.core import layout as L
 from granframe.physics.collision import constant_pair, constant_wall
 from granframe.physics.impulse import pair_impulse, sustained_contact, sustained_wall_contact, wall_impulse
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 import granframe.config as C
-from granframe import registry
+from granframe.physics import registry
 from granframe.physics.boundary import Periodic, Walls
 from granframe.physics.collision import ConstantRestitution, VelocityDependentRestitution
 from granframe.physics.substrate import RollingKineticFriction

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import granframe as gf
-from granframe import layout as L
+from granframe.core import layout as L
 
 from conftest import A, G, full_or, pair_gaps, random_state, wall_gaps
 

@@ -5,10 +5,10 @@ import textwrap
 
 import pytest
 
-from granframe import registry
+from granframe.physics import registry
 from granframe.physics.boundary import Walls
 from granframe.physics.collision import ConstantRestitution
-from granframe.strategies import CollisionRule
+from granframe.physics.base import CollisionRule
 
 
 def test_builtins_are_registered_by_name():
@@ -51,8 +51,8 @@ def fake_distribution(tmp_path, monkeypatch):
     (tmp_path / "fake_rule_mod.py").write_text(textwrap.dedent('''
         import attrs
         import numpy as np
-        from granframe.strategies import CollisionRule
-        from granframe.validation import in_range
+        from granframe.physics.base import CollisionRule
+        from granframe.core.validation import in_range
 
         @attrs.define(frozen=True)
         class HalfRule(CollisionRule):

@@ -67,7 +67,7 @@ def test_checkpoint_restores_engine_bit_for_bit(reference):
     cfg_path, out = reference
     ckpt = checkpoint.load(checkpoint.checkpoint_path(out))
     assert ckpt["status"] == "finished"
-    from granframe.state import State
+    from granframe.core.state import State
 
     sim = C.load_config(cfg_path).build_simulation(State.from_table(ckpt["initial_table"].copy()))
     checkpoint.restore(sim, ckpt)

@@ -1,4 +1,4 @@
-"""Robust earliest-contact times (granframe.engine.roots.first_contact) against independent roots.
+"""Robust earliest-contact times (granframe.core.roots.first_contact) against independent roots.
 
 References: quartics built from chosen roots (the answer is known exactly), numpy.roots with a
 sign check, dense sampling of the gap, and the closed-form roots of quadratics. The criterion is
@@ -13,7 +13,7 @@ import pytest
 from hypothesis import assume, event, given
 from hypothesis import strategies as st
 
-from granframe.engine.roots import first_contact
+from granframe.core.roots import first_contact
 
 INF = math.inf
 

@@ -15,7 +15,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import granframe as gf
-from granframe import layout as L
+from granframe.core import layout as L
 
 from conftest import A, G, Q
 

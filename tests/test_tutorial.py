@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from granframe import registry
+from granframe.physics import registry
 from granframe.config import load_config
 
 TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial" / "write-your-own-collision-rule.md"

@@ -3,7 +3,7 @@
 This module plays the part of a user's own package: it defines a collision rule and a substrate
 model as attrs subclasses of the granframe strategies, each with its own ``@numba.njit`` kernels
 written from the formulas (physics notes; SI units), a wrapper rule given as a
-:class:`~granframe.strategies.KernelSource`, and a rule with plain-Python kernels. Each is checked
+:class:`~granframe.physics.base.KernelSource`, and a rule with plain-Python kernels. Each is checked
 against the equivalent built-in strategy.
 """
 
@@ -15,9 +15,9 @@ import pytest
 from numba import njit
 
 import granframe as gf
-from granframe import layout as L
+from granframe.core import layout as L
 from granframe.physics.impulse import pair_impulse
-from granframe.strategies import CollisionRule, KernelSource, SubstrateModel
+from granframe.physics.base import CollisionRule, KernelSource, SubstrateModel
 
 from conftest import A, random_state
 

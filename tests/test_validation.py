@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import granframe as gf
-from granframe import registry
+from granframe.physics import registry
 
 ONE = gf.State([[0.5, 0.5]])
 

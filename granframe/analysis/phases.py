@@ -1,10 +1,10 @@
-"""Counts of spheres by motion phase (granframe.layout: REST, ROLL, SLIP)."""
+"""Counts of spheres by motion phase (granframe.core.layout: REST, ROLL, SLIP)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..layout import REST, ROLL, SLIP
+from ..core.layout import REST, ROLL, SLIP
 
 
 def phase_counts(phase) -> dict:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.collections import EllipseCollection
 
-from ..layout import REST, ROLL, SLIP
+from ..core.layout import REST, ROLL, SLIP
 
 PHASE_COLOURS = {REST: "0.55", ROLL: "tab:blue", SLIP: "tab:red"}
 PHASE_LABELS = {REST: "rest", ROLL: "roll", SLIP: "slip"}

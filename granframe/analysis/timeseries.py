@@ -11,7 +11,7 @@ from .fields import velocity_field
 from .phases import phase_counts
 from .spatial import dispersion_index, wall_distance_stats
 from .temperature import temperature_by_wall_distance
-from ..layout import ROLL, SLIP
+from ..core.layout import ROLL, SLIP
 
 #: scalar series a :class:`Recorder` produces (units: s, J, counts, dimensionless, m²/s², m/s)
 SERIES = (

@@ -25,7 +25,7 @@ import numba
 from numba.core.registry import CPUDispatcher
 
 from .. import __version__
-from ..strategies import KernelSource
+from ..physics.base import KernelSource
 
 _TEMPLATE = Path(__file__).with_name("loop.py")
 _PACKAGE = Path(__file__).resolve().parents[1]
@@ -59,7 +59,7 @@ def _importable(func) -> tuple[str, str] | None:
 
 
 #: the sources a compiled loop can depend on (kernel modules outside these are hashed one by one)
-_ENGINE_SOURCES = ("engine/*.py", "physics/*.py", "layout.py", "strategies.py")
+_ENGINE_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py")
 
 
 def _package_digest() -> str:

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from .. import layout as L
-from ..strategies import Scheduler
+from ..core import layout as L
+from .scheduler import Scheduler
 from . import status as S
 from .codegen import loop_module
 

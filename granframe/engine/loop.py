@@ -5,7 +5,7 @@ physics; :mod:`granframe.engine.codegen` writes a copy of this file with the imp
 strategies a simulation was composed from, so that numba compiles the loop with those kernels
 inlined and caches it on disk (a closure over kernels could not be cached).
 
-Data (all arrays, SI units; see :mod:`granframe.layout` and :mod:`granframe.engine.status`):
+Data (all arrays, SI units; see :mod:`granframe.core.layout` and :mod:`granframe.engine.status`):
 
 * ``P`` — particle table, each row valid at its own local time ``P[i, TLOC]``;
 * ``pint`` — phase, ledger channel, trajectory counter, rapid-collision count, cell of each sphere;
@@ -24,7 +24,7 @@ import math
 import numpy as np  # noqa: F401  (available to KernelSource code pasted into generated loops)
 from numba import njit
 
-from granframe.engine.roots import first_contact
+from granframe.core.roots import first_contact
 from granframe.engine.status import (
     ALL_REST,
     CELL,
@@ -61,7 +61,7 @@ from granframe.engine.status import (
     RAPID,
     UNTIL,
 )
-from granframe.layout import (
+from granframe.core.layout import (
     APPROACH_FLOOR,
     AX,
     AY,

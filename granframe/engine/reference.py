@@ -12,11 +12,12 @@ import math
 
 import numpy as np
 
-from .. import layout as L
-from ..strategies import KernelSource, Scheduler
+from ..core import layout as L
+from ..physics.base import KernelSource
+from .scheduler import Scheduler
 from . import status as S
 from .compiled import kernel_map, wall_rule_of
-from .roots import first_contact
+from ..core.roots import first_contact
 
 
 class ReferenceScheduler(Scheduler):

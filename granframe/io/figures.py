@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import layout as L
+from ..core import layout as L
 from .h5md import read_frames, read_observables
 
 PHASE_COLOURS = ("#7f7f7f", "#1f77b4", "#d62728")  # rest, roll, slip

@@ -29,7 +29,7 @@ import h5py
 import numpy as np
 
 from .. import __version__
-from .. import layout as L
+from ..core import layout as L
 
 TRAJECTORY = "particles/trajectory"
 ENERGY_NAMES = ("kinetic", "translational", "rotational", *L.LEDGER_NAMES, "balance")
@@ -318,7 +318,7 @@ def run_status(path) -> str | None:
 def load_state(path, frame: int = -1):
     """A :class:`~granframe.State` from frame ``frame`` of a granframe run file, or from an ``.npz``
     with ``positions``, ``velocities``, ``spins`` (optional), ``radius`` and ``mass`` (SI)."""
-    from ..state import State
+    from ..core.state import State
 
     path = str(path)
     if path.endswith(".npz"):

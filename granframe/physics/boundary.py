@@ -10,10 +10,10 @@ import attrs
 import numpy as np
 from numba import njit
 
-from ..engine.roots import first_contact
-from ..layout import APPROACH_FLOOR, AX, AY, RADIUS, TLOC, VX, VY, X, Y
-from ..strategies import Boundary, CollisionRule
-from ..validation import in_range, to_float
+from ..core.roots import first_contact
+from ..core.layout import APPROACH_FLOOR, AX, AY, RADIUS, TLOC, VX, VY, X, Y
+from .base import Boundary, CollisionRule
+from ..core.validation import in_range, to_float
 from .collision import ConstantRestitution
 
 INF = math.inf
@@ -123,7 +123,7 @@ def identity_image(dx, dy, params):
 class Walls(Boundary):
     """Rectangular box ``[0, Lx] × [0, Ly]`` (m) closed by immovable walls.
 
-    Wall collisions use ``rule`` (any :class:`~granframe.strategies.CollisionRule`; its ``wall``
+    Wall collisions use ``rule`` (any :class:`~granframe.physics.base.CollisionRule`; its ``wall``
     kernel); by default ``ConstantRestitution(alpha, beta)``. ``Walls(size, alpha=1, beta=-1)`` are
     elastic, smooth walls. The paper uses α_w = α_p, β_w = β_p (constant).
     """

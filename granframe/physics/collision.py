@@ -11,9 +11,9 @@ import attrs
 import numpy as np
 from numba import njit
 
-from ..layout import INERTIA, MASS, RADIUS
-from ..strategies import CollisionRule
-from ..validation import to_float, in_range, positive
+from ..core.layout import INERTIA, MASS, RADIUS
+from .base import CollisionRule
+from ..core.validation import to_float, in_range, positive
 from .impulse import (
     coulomb_capped_beta,
     pair_contact_velocity,
@@ -51,7 +51,7 @@ class ConstantRestitution(CollisionRule):
     next bounce would come sooner than this, or whose spheres both collided less than this ago,
     moves on as a rigid doublet; a sphere pressed so against a wall stops there (see
     :func:`granframe.physics.impulse.sustained_contact`). 0 disables it, and such contacts then end
-    in an :class:`~granframe.errors.InelasticCollapseError`.
+    in an :class:`~granframe.core.errors.InelasticCollapseError`.
     """
 
     alpha: float = attrs.field(default=1.0, converter=to_float, validator=in_range(0.0, 1.0))

@@ -23,7 +23,7 @@ import math
 
 from numba import njit
 
-from ..layout import AX, AY, INERTIA, MASS, RADIUS, VX, VY, WX, WY
+from ..core.layout import AX, AY, INERTIA, MASS, RADIUS, VX, VY, WX, WY
 
 
 @njit(cache=True)

@@ -31,7 +31,7 @@ import attrs
 import numpy as np
 from numba import njit
 
-from ..layout import (
+from ..core.layout import (
     AX,
     AY,
     BX,
@@ -50,8 +50,8 @@ from ..layout import (
     WX,
     WY,
 )
-from ..strategies import SubstrateModel
-from ..validation import to_float, non_negative, one_of, positive
+from .base import SubstrateModel
+from ..core.validation import to_float, non_negative, one_of, positive
 from .collision import G_STANDARD
 
 INF = math.inf

@@ -6,7 +6,7 @@ function ``g(s) = (R − a)² − |r(s) − c|²`` (positive inside, zero at con
 
     g(s) = ρ² − d·d − 2 d·v s − (v·v + 2 d·h) s² − 2 v·h s³ − h·h s⁴,    d = r0 − c, h = A/2, ρ = R − a,
 
-and the wall time is its earliest *approach* root, found by :func:`granframe.engine.roots.first_contact`
+and the wall time is its earliest *approach* root, found by :func:`granframe.core.roots.first_contact`
 (robust for degree ≤ 4: a sphere that touches or slightly overlaps the wall through round-off
 collides at once if it moves outward and never if it moves inward). The wall normal at contact
 points from the contact point to the sphere's centre: ``n = −(r − c)/|r − c|``.
@@ -38,14 +38,14 @@ import attrs
 import numpy as np
 from numba import njit
 
-from granframe.engine.roots import first_contact
-from granframe.layout import AX, AY, RADIUS, TLOC, VX, VY, WX, WY, X, Y
+from granframe.core.roots import first_contact
+from granframe.core.layout import AX, AY, RADIUS, TLOC, VX, VY, WX, WY, X, Y
 from granframe.physics.collision import ConstantRestitution
 from granframe.physics.impulse import wall_contact_velocity
 from granframe.initial import random_velocities
-from granframe.state import State
-from granframe.strategies import Boundary, CollisionRule, KernelSource
-from granframe.validation import in_range, positive
+from granframe.core.state import State
+from granframe.physics.base import Boundary, CollisionRule, KernelSource
+from granframe.core.validation import in_range, positive
 
 __all__ = ["CircularDish", "dish_state"]
 

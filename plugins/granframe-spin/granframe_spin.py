@@ -56,12 +56,12 @@ import attrs
 import numpy as np
 from numba import njit
 
-from granframe.layout import BZ, INERTIA, LEDGER_OTHER, MASS, RADIUS, REST, TLOC, VX, VY, WX, WY, WZ
+from granframe.core.layout import BZ, INERTIA, LEDGER_OTHER, MASS, RADIUS, REST, TLOC, VX, VY, WX, WY, WZ
 from granframe.physics.collision import G_STANDARD
 from granframe.physics.impulse import sustained_contact, sustained_wall_contact
 from granframe.physics.substrate import RollingKineticFriction
-from granframe.strategies import CollisionRule, KernelSource, SubstrateModel
-from granframe.validation import in_range, non_negative, positive
+from granframe.physics.base import CollisionRule, KernelSource, SubstrateModel
+from granframe.core.validation import in_range, non_negative, positive
 
 __all__ = ["SpinCollision", "SpinningFriction", "spin_pair_impulse", "spin_wall_impulse"]
 

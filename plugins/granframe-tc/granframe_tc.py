@@ -11,7 +11,7 @@ otherwise. Walls count as partners that never collided, so at a wall only the sp
 history matters.
 
 :class:`TCModel` wraps any granframe collision rule. Its kernels are
-:class:`granframe.strategies.KernelSource` wrappers, so the inner rule's kernels are compiled into
+:class:`granframe.physics.base.KernelSource` wrappers, so the inner rule's kernels are compiled into
 the event loop and cached like a built-in; with ``t_c = 0`` the trajectory is bit-identical to
 the inner rule's. Elastic collisions conserve energy and in-plane momentum exactly, so the
 wrapper never dissipates more than the inner rule would.
@@ -24,8 +24,8 @@ import numpy as np
 
 from granframe.physics.collision import ConstantRestitution
 from granframe.physics.impulse import pair_impulse, wall_impulse
-from granframe.strategies import CollisionRule, KernelSource
-from granframe.validation import in_range
+from granframe.physics.base import CollisionRule, KernelSource
+from granframe.core.validation import in_range
 
 __all__ = ["TCModel"]
 

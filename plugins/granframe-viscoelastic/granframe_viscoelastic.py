@@ -39,7 +39,7 @@ import attrs
 import numpy as np
 from numba import njit
 
-from granframe.layout import INERTIA, MASS, RADIUS
+from granframe.core.layout import INERTIA, MASS, RADIUS
 from granframe.physics.impulse import (
     coulomb_capped_beta,
     pair_contact_velocity,
@@ -49,8 +49,8 @@ from granframe.physics.impulse import (
     wall_contact_velocity,
     wall_impulse,
 )
-from granframe.strategies import CollisionRule
-from granframe.validation import in_range, non_negative, positive
+from granframe.physics.base import CollisionRule
+from granframe.core.validation import in_range, non_negative, positive
 
 __all__ = ["ViscoelasticRestitution", "master_curve", "restitution_of_gamma", "scaled_collision"]
 

@@ -9,8 +9,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import granframe as gf
-from granframe import layout as L
-from granframe import registry
+from granframe.core import layout as L
+from granframe.physics import registry
 from granframe_dish import CircularDish, dish_state, dish_wall_normal, dish_wall_time
 
 R = 0.05

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import granframe as gf
-from granframe import layout as L
-from granframe import registry
+from granframe.core import layout as L
+from granframe.physics import registry
 from granframe.physics.impulse import pair_impulse
 from granframe_spin import SpinCollision, SpinningFriction, spin_pair_impulse, spin_wall_impulse
 

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
 import granframe as gf
-from granframe import layout as L
-from granframe import registry
+from granframe.core import layout as L
+from granframe.physics import registry
 from granframe_viscoelastic import (
     C1,
     C2,

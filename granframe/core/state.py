@@ -74,7 +74,7 @@ class State:
 
     @classmethod
     def from_table(cls, table: np.ndarray, phase: np.ndarray | None = None) -> "State":
-        """Wrap an existing particle table (see :mod:`granframe.layout`) without copying."""
+        """Wrap an existing particle table (see :mod:`granframe.core.layout`) without copying."""
         self = cls.__new__(cls)
         self.table = table
         self.phase = np.zeros(table.shape[0], dtype=np.int8) if phase is None else phase

@@ -10,7 +10,7 @@ loop a few compiled kernels plus a flat ``float64`` parameter array:
 * :class:`Boundary` owns the box: wall contact times, wall normals, minimum-image displacement and
   periodic images. Walls carry their own :class:`CollisionRule`.
 
-Kernels operate on the particle table ``P`` (see :mod:`granframe.layout`) in place. They must be
+Kernels operate on the particle table ``P`` (see :mod:`granframe.core.layout`) in place. They must be
 ``numba.njit`` functions (ideally ``cache=True``, defined at module level in an importable file) to
 run in the compiled loop; plain Python functions with the same signatures run in the pure-Python
 reference scheduler. The kernel signatures are:
@@ -146,24 +146,3 @@ class Boundary(Strategy):
 
     def check_inside(self, positions: np.ndarray, radius: np.ndarray) -> None:
         """Raise ``ValueError`` if a sphere is not inside the container."""
-
-
-class Scheduler(abc.ABC):
-    """Drives the strategies: predicts events, pops the earliest, applies it, re-predicts."""
-
-    @abc.abstractmethod
-    def prepare(self, sim) -> None:
-        """(Re)build every prediction from the synchronised state of ``sim``."""
-
-    @abc.abstractmethod
-    def advance(self, sim, until: float, max_events: int, stop_energy: float) -> int:
-        """Process events up to time ``until`` (s) and synchronise every sphere to the stop time.
-
-        Stops early after at most ``max_events`` events, when every sphere rests, or when the
-        kinetic energy booked so far falls below ``stop_energy`` (J). Returns a status code
-        (``granframe.engine.status``).
-        """
-
-    @abc.abstractmethod
-    def all_at_rest(self) -> bool:
-        """True if every sphere is at rest."""
