@@ -1,6 +1,7 @@
 """Observables of a run, as pure functions of states, arrays and time series (SI units).
 
 * :mod:`.spatial` — distance to the nearest wall (d_average), its fluctuation, clustering index;
+* :mod:`.structure` — clusters at contact, pair correlation g(r), local area fraction (through freud);
 * :mod:`.phases` — numbers of slipping, rolling and moving spheres;
 * :mod:`.temperature` — granular temperature, near the walls and away from them;
 * :mod:`.energy` — translational, rotational and total kinetic energy, dissipation rate;
@@ -23,6 +24,7 @@ from .speeds import (
     maxwell_boltzmann_test,
     speed_histogram,
 )
+from .structure import cluster_labels, cluster_sizes, local_area_fraction, mean_cluster_size, radial_distribution
 from .temperature import granular_temperature, temperature_by_wall_distance
 from .timeseries import Recorder, sampling_times, seed_statistics
 
@@ -30,15 +32,20 @@ __all__ = [
     "MODELS",
     "FitResult",
     "Recorder",
+    "cluster_labels",
+    "cluster_sizes",
     "dispersion_index",
     "dissipation_rate",
     "energy_components",
     "fit_speed_distribution",
     "fluctuation_speeds",
     "granular_temperature",
+    "local_area_fraction",
     "maxwell_boltzmann_test",
+    "mean_cluster_size",
     "normalized",
     "phase_counts",
+    "radial_distribution",
     "sampling_times",
     "seed_statistics",
     "speed_histogram",
