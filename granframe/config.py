@@ -35,8 +35,10 @@ class ConfigError(ValueError):
     """A configuration error; the message is one line that names the key path."""
 
 
-#: the key that names the registered strategy, per strategy kind
-KIND_KEY = {"collision": "rule", "substrate": "model", "boundary": "kind"}
+#: the key that names the registered strategy in every strategy table
+STRATEGY_KEY = "type"
+#: the keys that named the strategy before version 0.2, per strategy kind (refused with a pointer to ``type``)
+OLD_STRATEGY_KEYS = {"collision": "rule", "substrate": "model", "boundary": "kind"}
 _BASES = {"collision": CollisionRule, "substrate": SubstrateModel, "boundary": Boundary}
 OUTPUT_FIELDS = ("position", "velocity", "spin", "phase")
 _SIM_DEFAULTS = {name: p.default for name, p in inspect.signature(Simulation.__init__).parameters.items()}
@@ -191,11 +193,11 @@ class RunConfig:
     particles: ParticlesConfig = attrs.field(factory=ParticlesConfig,
         metadata={"doc": 'the spheres'})
     collision: CollisionRule = attrs.field(factory=VelocityDependentRestitution,
-        metadata={"doc": 'particle-particle collision rule (registry name in rule)'})
+        metadata={"doc": 'particle-particle collision rule (registry name in type)'})
     substrate: SubstrateModel = attrs.field(factory=RollingKineticFriction,
-        metadata={"doc": 'substrate model (registry name in model)'})
+        metadata={"doc": 'substrate model (registry name in type)'})
     boundary: Boundary = attrs.field(factory=_default_boundary,
-        metadata={"doc": 'container (registry name in kind)'})
+        metadata={"doc": 'container (registry name in type)'})
     run: RunControl = attrs.field(factory=lambda: RunControl(until_rest=True),
         metadata={"doc": 'run control'})
     output: OutputConfig = attrs.field(factory=OutputConfig,
@@ -288,9 +290,12 @@ def _structure_value(value, tp):
 
 
 def _structure_strategy(kind: str, data):
-    key = KIND_KEY[kind]
+    key = STRATEGY_KEY
     if not isinstance(data, dict):
         raise TypeError(f"= {_describe(data)} is not a table (expected {key} = \"<name>\" and parameters)")
+    old = OLD_STRATEGY_KEYS[kind]
+    if key not in data and isinstance(data.get(old), str):
+        raise _Located(old, ValueError(f"is the old name of the strategy key: write {key} = {data[old]!r}"))
     if key not in data:
         raise _Located(key, ValueError(f"is missing: choose one of {', '.join(registry.names(kind))}"))
     name = data[key]
@@ -424,7 +429,7 @@ def registered_name(kind: str, cls) -> str:
 
 def _strategy_dict(obj: Strategy) -> dict:
     kind = _strategy_kind(type(obj))
-    out = {KIND_KEY[kind]: registered_name(kind, type(obj))}
+    out = {STRATEGY_KEY: registered_name(kind, type(obj))}
     for f in attrs.fields(type(obj)):
         if f.init:
             out[f.name] = _plain(getattr(obj, f.name))
@@ -609,7 +614,8 @@ def reference_markdown() -> str:
     for title, cls in (("top level", RunConfig), ("[particles]", ParticlesConfig),
                        ("[particles.initial]", InitialConfig), ("[run]", RunControl), ("[output]", OutputConfig)):
         out += _table(title, cls)
-    for kind, key in KIND_KEY.items():
+    for kind in OLD_STRATEGY_KEYS:
+        key = STRATEGY_KEY
         for name in registry.names(kind):
             cls = registry.lookup(kind, name)
             if not cls.__module__.startswith("granframe."):

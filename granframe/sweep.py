@@ -30,7 +30,7 @@ from pathlib import Path
 import attrs
 import numpy as np
 
-from .config import KIND_KEY, ConfigError, load_config, parse_toml, to_toml, with_overrides
+from .config import STRATEGY_KEY, ConfigError, load_config, parse_toml, to_toml, with_overrides
 
 CACHE_VARIABLES = ("GRANFRAME_CACHE_DIR", "NUMBA_CACHE_DIR")
 
@@ -127,7 +127,7 @@ def _with_strategy_names(base: dict, resolved: dict, point: dict) -> dict:
             if not isinstance(res, dict):
                 break
             if k not in raw:
-                names = {key: res[key] for key in KIND_KEY.values() if key in res}
+                names = {STRATEGY_KEY: res[STRATEGY_KEY]} if STRATEGY_KEY in res else {}
                 raw[k] = names
             raw = raw[k]
             if not isinstance(raw, dict):

@@ -24,7 +24,7 @@ n = 16
 kind = "paper"
 collisions_per_particle = 10
 [boundary]
-kind = "walls"
+type = "walls"
 size = [0.04, 0.04]
 alpha = 0.9
 beta = -0.85

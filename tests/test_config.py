@@ -35,13 +35,13 @@ def test_round_trip_of_every_example_and_nested_strategies(tmp_path):
         assert C.load_config(C.parse_toml(C.to_toml(cfg))) == cfg, path
     text = """
 [collision]
-rule = "constant"
+type = "constant"
 alpha = 0.5
 [boundary]
-kind = "walls"
+type = "walls"
 size = [0.1, 0.2]
 [boundary.rule]
-rule = "velocity_dependent"
+type = "velocity_dependent"
 e0 = 0.7
 [run]
 until = 1.0
@@ -57,23 +57,28 @@ until = 1.0
 
 @pytest.mark.skipif("tc" not in registry.names("collision"), reason="TC plug-in not installed")
 def test_plugin_rule_wrapping_an_inner_rule():
-    cfg = C.load_config({"collision": {"rule": "tc", "t_c": 2e-5, "inner": {"rule": "constant", "alpha": 0.6}},
+    cfg = C.load_config({"collision": {"type": "tc", "t_c": 2e-5, "inner": {"type": "constant", "alpha": 0.6}},
                          "run": {"until": 1.0}})
     assert cfg.collision.inner == ConstantRestitution(alpha=0.6) and cfg.collision.t_c == 2e-5
     assert C.load_config(C.parse_toml(C.to_toml(cfg))) == cfg
     with pytest.raises(C.ConfigError, match=r"^collision\.inner\.alpha = 2\.0 is out of range"):
-        C.load_config({"collision": {"rule": "tc", "inner": {"rule": "constant", "alpha": 2.0}}})
+        C.load_config({"collision": {"type": "tc", "inner": {"type": "constant", "alpha": 2.0}}})
 
 
 @pytest.mark.parametrize("data, message", [
-    ({"collision": {"rule": "constant", "alpha": 1.5}}, "collision.alpha = 1.5 is out of range: allowed 0 ≤ alpha ≤ 1"),
-    ({"collision": {"rule": "constant", "alfa": 0.5}}, "collision.alfa is not a parameter of collision rule 'constant'"),
-    ({"collision": {"rule": "nope"}}, "collision.rule = 'nope' is not a registered collision strategy"),
-    ({"collision": {"alpha": 0.5}}, "collision.rule is missing"),
-    ({"substrate": {"model": "rolling_kinetic", "mu_k": -0.1}}, "substrate.mu_k = -0.1 is out of range"),
-    ({"boundary": {"kind": "walls", "size": [0.1, 0.1], "rule": {"rule": "constant", "beta": 2}}},
+    ({"collision": {"type": "constant", "alpha": 1.5}}, "collision.alpha = 1.5 is out of range: allowed 0 ≤ alpha ≤ 1"),
+    ({"collision": {"type": "constant", "alfa": 0.5}}, "collision.alfa is not a parameter of collision type 'constant'"),
+    ({"collision": {"type": "nope"}}, "collision.type = 'nope' is not a registered collision strategy"),
+    ({"collision": {"alpha": 0.5}}, "collision.type is missing"),
+    # the keys of version 0.1 (rule, model, kind) name the new one
+    ({"collision": {"rule": "constant"}}, "collision.rule is the old name of the strategy key: write type = 'constant'"),
+    ({"substrate": {"model": "none"}}, "substrate.model is the old name of the strategy key: write type = 'none'"),
+    ({"boundary": {"kind": "walls", "size": [0.1, 0.1]}}, "boundary.kind is the old name of the strategy key: write type"),
+    ({"boundary": {"type": "walls", "size": [0.1, 0.1], "rule": {"rule": "constant"}}}, "boundary.rule.rule is the old name of the strategy"),
+    ({"substrate": {"type": "rolling_kinetic", "mu_k": -0.1}}, "substrate.mu_k = -0.1 is out of range"),
+    ({"boundary": {"type": "walls", "size": [0.1, 0.1], "rule": {"type": "constant", "beta": 2}}},
      "boundary.rule.beta = 2.0 is out of range: allowed -1 ≤ beta ≤ 1"),
-    ({"boundary": {"kind": "periodic"}}, "boundary.size is missing: a required parameter of boundary kind 'periodic'"),
+    ({"boundary": {"type": "periodic"}}, "boundary.size is missing: a required parameter of boundary type 'periodic'"),
     ({"particles": {"n": 0}}, "particles.n = 0 is out of range: allowed integer n ≥ 1"),
     ({"particles": {"n": 2.5}}, "particles.n = 2.5 is not an integer"),
     ({"particles": {"diameter": "5 mm"}}, "particles.diameter = '5 mm' is not a number"),
@@ -116,7 +121,7 @@ def test_relative_initial_file_is_taken_from_the_config_folder(tmp_path):
 
 def test_same_seed_same_state_other_seed_other_state():
     small = {"particles": {"n": 12, "initial": {"kind": "paper", "collisions_per_particle": 5}},
-             "boundary": {"kind": "walls", "size": [0.04, 0.04]}, "run": {"until": 1.0}}
+             "boundary": {"type": "walls", "size": [0.04, 0.04]}, "run": {"until": 1.0}}
     a = C.build_state(C.load_config({**small, "seed": 5}))
     b = C.build_state(C.load_config({**small, "seed": 5}))
     c = C.build_state(C.load_config({**small, "seed": 6}))

@@ -35,7 +35,7 @@ def _parse_extxyz(path):
 @pytest.fixture(scope="module")
 def run_file(tmp_path_factory):
     cfg = C.load_config({"particles": {"n": 12, "initial": {"kind": "lattice", "rms_speed": 0.3}},
-                         "boundary": {"kind": "periodic", "size": [0.04, 0.03]},
+                         "boundary": {"type": "periodic", "size": [0.04, 0.03]},
                          "run": {"until": 0.2}, "output": {"every": 0.05}})
     return C.run(cfg, tmp_path_factory.mktemp("export") / "p.h5", quiet=True)
 

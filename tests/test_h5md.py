@@ -17,7 +17,7 @@ def walls_run(tmp_path_factory):
     cfg = C.load_config({
         "seed": 3,
         "particles": {"n": N, "initial": {"kind": "paper", "collisions_per_particle": 20}},
-        "boundary": {"kind": "walls", "size": [0.06, 0.06], "alpha": 0.9, "beta": -0.85},
+        "boundary": {"type": "walls", "size": [0.06, 0.06], "alpha": 0.9, "beta": -0.85},
         "run": {"until": 0.6},
         "output": {"every": 0.02, "checkpoint_every_events": 200},
     })
@@ -46,7 +46,7 @@ def test_h5md_layout_and_units(walls_run):
         np.testing.assert_array_equal(box["edges/value"][:, :2], np.tile([0.06, 0.06], (31, 1)))
         np.testing.assert_allclose(traj["position/time"][:], 0.02 * np.arange(31), rtol=0, atol=1e-15)
         assert f.attrs["status"] == "finished" and f.attrs["stop_reason"] == "until"
-        assert f["parameters/collision"].attrs["rule"] == "velocity_dependent"
+        assert f["parameters/collision"].attrs["type"] == "velocity_dependent"
 
 
 def test_output_is_a_valid_input_and_reproduces_the_run(walls_run, tmp_path):
@@ -113,7 +113,7 @@ def test_mdanalysis_reads_the_trajectory(walls_run):
 def test_periodic_box_is_marked_periodic(tmp_path):
     cfg = C.load_config({
         "particles": {"n": 20, "initial": {"kind": "lattice", "rms_speed": 0.2}},
-        "boundary": {"kind": "periodic", "size": [0.05, 0.05]},
+        "boundary": {"type": "periodic", "size": [0.05, 0.05]},
         "run": {"until": 0.1}, "output": {"every": 0.05, "what": ["position", "phase"]},
     })
     out = C.run(cfg, tmp_path / "p.h5", quiet=True)
@@ -136,7 +136,7 @@ def test_initial_state_from_a_run_file(walls_run, tmp_path):
     np.testing.assert_array_equal(state.positions, frames["position"][5][:, :2])
     np.testing.assert_array_equal(state.velocities, frames["velocity"][5][:, :2])
     cfg = C.load_config({"particles": {"n": N, "initial": {"kind": "file", "path": str(out), "frame": 5}},
-                         "boundary": {"kind": "walls", "size": [0.06, 0.06]}, "run": {"until": 0.0}})
+                         "boundary": {"type": "walls", "size": [0.06, 0.06]}, "run": {"until": 0.0}})
     np.testing.assert_array_equal(C.build_state(cfg).positions, state.positions)
     with pytest.raises(C.ConfigError, match="particles.n = 31 does not match the 30 spheres"):
         C.build_state(C.load_config({"particles": {"n": 31, "initial": {"kind": "file", "path": str(out)}},
@@ -147,7 +147,7 @@ def test_writers_time_and_event_triggers(tmp_path):
     from granframe import writers
 
     cfg = C.load_config({"particles": {"n": 20, "initial": {"kind": "paper", "collisions_per_particle": 10}},
-                         "boundary": {"kind": "walls", "size": [0.05, 0.05]}, "run": {"until": 1.0}})
+                         "boundary": {"type": "walls", "size": [0.05, 0.05]}, "run": {"until": 1.0}})
     sim = cfg.build_simulation()
     h5 = h5md.H5MDWriter.create(tmp_path / "w.h5", cfg, sim, what=("position",))
     writers.every_time(sim, h5.write_observables, every=0.004)

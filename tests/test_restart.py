@@ -26,11 +26,11 @@ diameter = 0.005
 kind = "paper"
 collisions_per_particle = 20
 [collision]
-rule = "velocity_dependent"
+type = "velocity_dependent"
 [substrate]
-model = "rolling_kinetic"
+type = "rolling_kinetic"
 [boundary]
-kind = "walls"
+type = "walls"
 size = [0.07, 0.07]
 alpha = 0.9
 beta = -0.85

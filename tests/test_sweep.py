@@ -21,7 +21,7 @@ n = 24
 kind = "paper"
 collisions_per_particle = 10
 [boundary]
-kind = "walls"
+type = "walls"
 size = [0.05, 0.05]
 alpha = 0.9
 beta = -0.85

@@ -243,6 +243,6 @@ def test_dish_state_fits_and_validates():
 def test_named_in_a_config():
     from granframe.config import load_config
 
-    cfg = load_config({"boundary": {"kind": "dish", "radius": 0.1, "centre": [0.1, 0.12], "alpha": 0.8}})
+    cfg = load_config({"boundary": {"type": "dish", "radius": 0.1, "centre": [0.1, 0.12], "alpha": 0.8}})
     assert cfg.boundary == CircularDish(0.1, centre=(0.1, 0.12), alpha=0.8)
     assert cfg.boundary.wall_rule.rule == gf.ConstantRestitution(0.8, -1.0)

@@ -206,8 +206,8 @@ def test_compiled_and_reference_schedulers_agree():
 def test_named_in_a_config():
     from granframe.config import load_config
 
-    cfg = load_config({"collision": {"rule": "vertical_spin", "alpha": 0.9, "beta": 0.3},
-                       "substrate": {"model": "spinning_friction", "mu_spin": 1e-3,
-                                     "inner": {"model": "rolling_kinetic", "mu_k": 0.2}}})
+    cfg = load_config({"collision": {"type": "vertical_spin", "alpha": 0.9, "beta": 0.3},
+                       "substrate": {"type": "spinning_friction", "mu_spin": 1e-3,
+                                     "inner": {"type": "rolling_kinetic", "mu_k": 0.2}}})
     assert cfg.collision == SpinCollision(0.9, 0.3)
     assert cfg.substrate.mu_spin == 1e-3 and cfg.substrate.inner.mu_k == 0.2

@@ -193,6 +193,6 @@ def test_tc_wall_never_creates_energy(v, w, alpha, beta, since, wall):
 def test_named_in_a_config():
     from granframe.config import load_config, to_toml
 
-    cfg = load_config({"collision": {"rule": "tc", "t_c": 2e-5, "inner": {"rule": "constant", "alpha": 0.5}}})
+    cfg = load_config({"collision": {"type": "tc", "t_c": 2e-5, "inner": {"type": "constant", "alpha": 0.5}}})
     assert cfg.collision == TCModel(2e-5, gf.ConstantRestitution(alpha=0.5))
-    assert 'rule = "tc"' in to_toml(cfg) and "[collision.inner]" in to_toml(cfg)
+    assert 'type = "tc"' in to_toml(cfg) and "[collision.inner]" in to_toml(cfg)

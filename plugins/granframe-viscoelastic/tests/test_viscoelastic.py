@@ -148,7 +148,7 @@ def test_sphere_between_walls_loses_speed_by_epsilon_and_never_collapses():
 def test_named_in_a_config():
     from granframe.config import ConfigError, load_config
 
-    cfg = load_config({"collision": {"rule": "viscoelastic", "young_modulus": 7e10, "dissipation": 1e-6}})
+    cfg = load_config({"collision": {"type": "viscoelastic", "young_modulus": 7e10, "dissipation": 1e-6}})
     assert cfg.collision == ViscoelasticRestitution(young_modulus=7e10, dissipation=1e-6)
     with pytest.raises(ConfigError, match="collision.poisson_ratio = 0.9 is out of range"):
-        load_config({"collision": {"rule": "viscoelastic", "poisson_ratio": 0.9}})
+        load_config({"collision": {"type": "viscoelastic", "poisson_ratio": 0.9}})
