@@ -23,8 +23,8 @@ X
     spins both spheres about the vertical axis; the DEM keeps that spin (no twisting resistance),
     the projected model drops it. The DEM's vertical-spin energy equals the one the 3-D Appendix
     impulse gives to within 2 %, and the model's in-plane energy equals the DEM's in-plane energy to
-    ≤ 1e-3 E0 (measured 3–8e-4 E0, the energy side of the 1e-3 v0 residual), so the model's loss exceeds the DEM's by the vertical-spin energy the DEM keeps
-    (0.3–0.7 % of E0 here).
+    ≤ 1e-3 E0 (measured 5–8e-4 E0, the energy side of the 1e-3 v0 residual), so the model's loss
+    exceeds the DEM's by the vertical-spin energy the DEM keeps (0.6–0.7 % of E0 here).
 
 Cost: ~5 s (four DEM runs of ≤ 4e5 steps, two spheres). Skipped where the optional ``lammps``
 extra is not installed (``pip install -e .[lammps]``; requirements-dev.txt installs it).
