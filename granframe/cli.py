@@ -195,11 +195,11 @@ def export(path: Path = typer.Argument(..., help="Run file."),
 @_user_errors
 def reproduce(out: Path = typer.Option(..., "--out", "-o", help="Output folder for figures, tables, report."),
               quick: bool = typer.Option(False, "--quick", help="Reduced version (fewer seeds, smaller systems).")):
-    """Reproduce every figure and table of the paper (granframe.reproduce)."""
+    """Reproduce every figure and table of the paper (granframe.paper)."""
     try:
-        from .reproduce import main
+        from .paper.reproduce import main
     except ImportError as exc:
-        _fail(f"granframe.reproduce is not available ({exc})")
+        _fail(f"granframe.paper is not available ({exc})")
     main(out=out, quick=quick)
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import granframe as gf
-from granframe import appendix as A
+from granframe.paper import appendix as A
 from granframe.core.layout import ROLL
 
 # exact values of the model (physics notes): Table II and the α = 1, β = −1 pair averages

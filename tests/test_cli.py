@@ -121,16 +121,16 @@ def test_plugins_lists_the_builtin_strategies():
 
 
 def test_reproduce_missing_is_a_one_line_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "granframe.reproduce", None)  # makes the import fail
+    monkeypatch.setitem(sys.modules, "granframe.paper.reproduce", None)  # makes the import fail
     res = runner.invoke(app, ["reproduce", "--out", "x", "--quick"])
-    assert res.exit_code == 1 and res.output.startswith("granframe: error: granframe.reproduce is not available")
+    assert res.exit_code == 1 and res.output.startswith("granframe: error: granframe.paper is not available")
 
 
 def test_reproduce_calls_main_with_out_and_quick(monkeypatch, tmp_path):
     calls = []
-    fake = type(sys)("granframe.reproduce")
+    fake = type(sys)("granframe.paper.reproduce")
     fake.main = lambda out, quick: calls.append((Path(out), quick))
-    monkeypatch.setitem(sys.modules, "granframe.reproduce", fake)
+    monkeypatch.setitem(sys.modules, "granframe.paper.reproduce", fake)
     assert runner.invoke(app, ["reproduce", "--out", str(tmp_path), "--quick"]).exit_code == 0
     assert calls == [(tmp_path, True)]
 

@@ -35,10 +35,10 @@ import math
 import numpy as np
 from scipy import integrate
 
-from .core import layout as L
-from .physics.impulse import pair_impulse, wall_impulse
-from .physics.substrate import RollingKineticFriction, rolling_kinetic_begin, rolling_kinetic_end
-from .core.state import SOLID_SPHERE, State
+from ..core import layout as L
+from ..physics.impulse import pair_impulse, wall_impulse
+from ..physics.substrate import RollingKineticFriction, rolling_kinetic_begin, rolling_kinetic_end
+from ..core.state import SOLID_SPHERE, State
 
 KINDS = ("wall", "pair")
 CASES = ("normal", "general", "equal_spin")
@@ -285,7 +285,7 @@ def measure_collision_losses(sim, until=None, until_rest=True, max_events=None) 
     Returns {"time", "kind", "e_before", "e_after", "slip_loss", "rolled_before", "sustained", "binary"}
     arrays and "stop" (the stop reason, "max_events" if the budget ran out, or the collapse).
     """
-    from .core.errors import InelasticCollapseError
+    from ..core.errors import InelasticCollapseError
 
     if until is None and not until_rest:
         raise ValueError("measure_collision_losses needs until= (s) or until_rest=True")

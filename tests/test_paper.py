@@ -1,4 +1,4 @@
-"""granframe.reproduce: the paper's scenario configs, the start-energy scaling, and the quick reproduction
+"""granframe.paper: the paper's scenario configs, the start-energy scaling, and the quick reproduction
 end to end (figures, tables, claims, report)."""
 
 import csv
@@ -8,17 +8,15 @@ import numpy as np
 import pytest
 
 import granframe as gf
-from granframe import appendix as A
-from granframe import reproduce as R
 from granframe.config import load_config
+from granframe.paper import appendix as A
+from granframe.paper import reproduce as R
+from granframe.paper import runs
+from granframe.paper.scenarios import NAMES, load_scenario, override
 
-SCENARIOS = ["walls_friction", "no_friction", "constant_elastic_walls", "constant_inelastic_walls",
-             "periodic_friction", "table1_constant_0_1", "table1_constant_1_m1"]
-
-
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", NAMES)
 def test_scenario_configs_are_valid_and_paper_like(name):
-    cfg = load_config(R.load_scenario(name))
+    cfg = load_config(load_scenario(name))
     assert cfg.boundary.size == (0.25, 0.25)
     assert cfg.particles.diameter == 0.005 and cfg.particles.particle_mass == pytest.approx(
         7850 * 4 / 3 * math.pi * 0.0025**3)
@@ -31,8 +29,8 @@ def test_scenario_configs_are_valid_and_paper_like(name):
 
 
 def test_override_changes_only_the_named_entries():
-    base = R.load_scenario("walls_friction")
-    out = R.override(base, seed=7, n=1600, rms_speed=0.8)
+    base = load_scenario("walls_friction")
+    out = override(base, seed=7, n=1600, rms_speed=0.8)
     cfg = load_config(out)
     assert (cfg.seed, cfg.particles.n, cfg.particles.initial.rms_speed) == (7, 1600, 0.8)
     assert load_config(base).particles.n == 500  # the base is untouched
@@ -43,16 +41,16 @@ def test_scaled_start_is_the_same_configuration_at_another_energy():
     """Elastic frictionless thermalisation is scale-free: scaling by λ keeps positions and multiplies the
     energy by λ²; in exact arithmetic it is what thermalising at λ times the speed gives (checked after one
     collision per sphere, before round-off differences are amplified by the chaotic dynamics)."""
-    data = R.override(R.load_scenario("walls_friction"), n=30, collisions_per_particle=1)
-    _, unit, _ = R._thermalise(data)
-    scaled = R._scaled(unit, 0.4)
+    data = override(load_scenario("walls_friction"), n=30, collisions_per_particle=1)
+    _, unit, _ = runs._thermalise(data)
+    scaled = runs._scaled(unit, 0.4)
     np.testing.assert_array_equal(scaled.positions, unit.positions)
     assert scaled.kinetic_energy() == pytest.approx(0.16 * unit.kinetic_energy(), rel=1e-12)
     direct = gf.paper_initial_state(n=30, seed=1, collisions_per_particle=1, rms_speed=0.4)
     np.testing.assert_allclose(scaled.positions, direct.positions, atol=1e-10)
     np.testing.assert_allclose(scaled.velocities, direct.velocities, atol=1e-10)
     np.testing.assert_allclose(scaled.spins, direct.spins, atol=1e-7)
-    again = R._scaled(R._thermalise(data)[1], 0.4)  # same seed, same start
+    again = runs._scaled(runs._thermalise(data)[1], 0.4)  # same seed, same start
     np.testing.assert_array_equal(again.table, scaled.table)
 
 

@@ -1,0 +1,183 @@
+"""report.md and claims.csv: the template ``templates/report.md`` filled from the configs and the results.
+
+The prose lives in the template; every number in it is a placeholder filled here from the scenario
+configs (as loaded by :func:`granframe.load_config`) or from the computed results. The report also
+names the git commit (if any) and a digest of the core, physics and engine sources it was generated
+with, so that a test can tell whether a committed report belongs to the sources of HEAD.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import os
+import string
+import subprocess
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..config import load_config
+from .figures import PAPER_SAYS
+from .results import extrapolated_time, select
+from .scenarios import load_scenario
+from .tables import table_notes
+
+#: the packages whose sources decide every simulated number (digested into the report)
+ENGINE_PACKAGES = ("core", "physics", "engine")
+FRICTIONLESS = ("no_friction", "constant_elastic_walls", "constant_inelastic_walls")
+
+
+def source_digest(root: Path | None = None) -> str:
+    """SHA-256 (first 16 hex digits) over the paths and contents of the ``.py`` files of granframe's
+    core, physics and engine packages under ``root`` (default: the imported granframe)."""
+    root = Path(root) if root is not None else Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for pkg in ENGINE_PACKAGES:
+        for path in sorted((root / pkg).rglob("*.py")):
+            h.update(path.relative_to(root).as_posix().encode())
+            h.update(b"\0")
+            h.update(path.read_bytes())
+            h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def git_commit() -> str:
+    """The short commit of the checkout granframe is imported from ("none" outside a git checkout)."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True, text=True,
+                             timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return "none"
+    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "none"
+
+
+def _template() -> str:
+    return resources.files(__package__).joinpath("templates/report.md").read_text(encoding="utf-8")
+
+
+def _collision_text(rule) -> str:
+    name = type(rule).__name__
+    if name == "VelocityDependentRestitution":
+        return (f"velocity-dependent restitution (paper: parameters unspecified), e(v_n) = 1 − (1 − e0)(v_n/v0)^(3/4) "
+                f"below v0 = {rule.v0:.4f} m/s, e0 = {rule.e0:g}; Walton's tangential rule with β0 = {rule.beta0:g}, "
+                f"μ = {rule.mu:g}; sustained contacts for t_contact = {rule.t_contact:g} s.")
+    return f"{name} ({', '.join(f'{k} = {v:g}' for k, v in _fields(rule).items())})."
+
+
+def _fields(obj) -> dict:
+    import attrs
+
+    return {f.name: getattr(obj, f.name) for f in attrs.fields(type(obj))
+            if f.init and isinstance(getattr(obj, f.name), (int, float))}
+
+
+def _rolling_text(substrate) -> str:
+    if substrate.rolling_law == "force":
+        return "rolling deceleration (5/7) μ_r g"
+    return "rolling deceleration μ_r g"
+
+
+def _wall_rule_text(boundary) -> str:
+    rule = boundary.wall_rule
+    if type(rule).__name__ == "ConstantRestitution":
+        return "constant restitution"
+    return f"wall rule {type(rule).__name__}"
+
+
+def _claims_table(cl) -> str:
+    lines = ["| id | paper | figure | measured | criterion | result |", "|---|---|---|---|---|---|"]
+    for c in cl:
+        lines.append(f"| {c['id']} | {c['statement']} | {c['figure']} | {c['measured']} | {c['criterion']} | "
+                     f"{'**pass**' if c['pass'] else '**fail**'} |")
+    return "\n".join(lines)
+
+
+def _runs_table(results) -> str:
+    """Every scenario and size: how its runs ended, time to rest, events, CPU time; then the collapse note."""
+    lines = ["| scenario | N | seeds | ended | stop time (s) | events per run | CPU s per run |",
+             "|---|---|---|---|---|---|---|"]
+    groups = {}
+    for r in results:
+        groups.setdefault((r["name"], str(r["tag"])), []).append(r)
+    for (name, tag), rs in groups.items():
+        ends = {}
+        for r in rs:
+            ends[r["reason"]] = ends.get(r["reason"], 0) + 1
+        ended = ", ".join(f"{k} {v}" for k, v in sorted(ends.items()))
+        times = np.array([r["time"] for r in rs])
+        events = np.mean([sum(v for k, v in r["counts"].items() if k != "stale") for r in rs])
+        lines.append(f"| {name} | {tag} | {len(rs)} | {ended} | {times.mean():.4g} ± {times.std():.2g} | "
+                     f"{events:.0f} | {np.mean([r['cpu'] for r in rs]):.2f} |")
+    collapsed = [r for r in results if r["reason"] == "collapse"]
+    lines += ["", f"{len(collapsed)} of {len(results)} runs ended in an inelastic collapse (InelasticCollapseError); "
+              "their series end there (NaN afterwards) and they are left out of the seed statistics and final-state "
+              "numbers wherever a completed run exists (their collisions before the collapse do count in the "
+              "per-collision measurements)."]
+    return "\n".join(lines)
+
+
+def _figures(figs) -> str:
+    lines = []
+    for name, caption in figs.items():
+        key = name.split("_")[0]
+        lines += [f"### {name}", "", f"![{name}]({name}.png)", "", f"*Ours:* {caption}", ""]
+        if key in PAPER_SAYS:
+            lines += [f"*Paper:* {PAPER_SAYS[key]}", ""]
+    return "\n".join(lines).rstrip()
+
+
+def _timings_table(timings, wall) -> str:
+    lines = ["| part | runs | CPU s | longest run s |", "|---|---|---|---|"]
+    for k, v in timings.items():
+        if isinstance(v, tuple):
+            lines.append(f"| {k} | {v[2]} | {v[0]:.1f} | {v[1]:.2f} |")
+    lines += ["", f"Runs: {timings['runs_wall']:.1f} s wall; total {wall:.1f} s wall."]
+    return "\n".join(lines)
+
+
+def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path) -> dict:
+    """Every placeholder of the report template, from the scenario configs and the results."""
+    cfg = load_config(load_scenario("walls_friction"))
+    main = select(results, "walls_friction", 500)
+    e0 = np.array([r["e0"] for r in main])
+    cpp = plan.collisions_per_particle or cfg.particles.initial.collisions_per_particle
+    frictionless = load_config(load_scenario("no_friction"))
+    t_stop = plan.t_stop or frictionless.run.until
+    extrapolation = "; ".join(f"{name.replace('_', ' ')} t^{p:.2f} → {tx:.2g} s" for name in FRICTIONLESS
+                              for p, tx in [extrapolated_time(select(results, name))])
+    lx, ly = cfg.boundary.size
+    return {
+        "command": "granframe reproduce" + (" --quick" if quick else ""),
+        "version": __version__, "commit": git_commit(), "source_digest": source_digest(), "wall": wall,
+        "cores": os.cpu_count(),
+        "quick_note": (" **Quick mode**: fewer seeds, smaller systems, shorter thermalisation — not the reference "
+                       "numbers." if quick else ""),
+        "seeds": ", ".join(map(str, plan.seeds)), "collisions_per_particle": cpp,
+        "start_energy": f"rms speed {cfg.particles.initial.rms_speed:g} m/s for every N",
+        "e0_mean": e0.mean(), "e0_std": e0.std(), "n_main": cfg.particles.n,
+        "diameter_mm": cfg.particles.diameter * 1e3, "density": cfg.particles.density or 7850.0,
+        "lx": lx, "ly": ly, "alpha_w": cfg.boundary.alpha, "beta_w": cfg.boundary.beta,
+        "wall_rule": _wall_rule_text(cfg.boundary), "collision_text": _collision_text(cfg.collision),
+        "mu_r": cfg.substrate.mu_r, "mu_k": cfg.substrate.mu_k, "rolling_text": _rolling_text(cfg.substrate),
+        "stop_ratio": frictionless.run.stop_ratio, "t_stop": t_stop, "extrapolation": extrapolation,
+        "claims_table": _claims_table(cl),
+        "claims_summary": f"{sum(c['pass'] for c in cl)} of {len(cl)} claims pass.",
+        "runs_table": _runs_table(results), "figures": _figures(figs),
+        "table1": (out / "table1.md").read_text().rstrip(), "table2": (out / "table2.md").read_text().rstrip(),
+        "table_notes": table_notes(rows1, rows2), "timings_table": _timings_table(timings, wall),
+    }
+
+
+def write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path) -> None:
+    """Write report.md (the filled template) and claims.csv into ``out``."""
+    text = string.Formatter().vformat(_template(), (), values(plan, quick, results, rows1, rows2, figs, cl,
+                                                               timings, wall, out))
+    (out / "report.md").write_text(text)
+    with open(out / "claims.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["id", "statement", "figure", "measured", "criterion", "pass"])
+        w.writeheader()
+        w.writerows(cl)

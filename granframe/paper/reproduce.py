@@ -1,0 +1,56 @@
+"""``granframe reproduce``: every figure, both tables and each claim of the paper, checked by a number.
+
+``main(out, quick=False)`` runs the scenarios of :mod:`granframe.paper.scenarios` for several seeds
+(and system sizes), writes the figures (PNG), Tables I and II (Markdown and CSV), ``claims.csv`` and
+``report.md`` into ``out``, and prints how long each part took. ``quick=True`` runs a reduced
+version (2 seeds, smaller systems, shorter thermalisation) for CI. Also ``python -m
+granframe.paper.reproduce --out DIR [--quick]``. All quantities are SI (m, s, kg, J).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .claims import evaluate
+from .figures import write_figures
+from .report import write_report
+from .runs import FULL, QUICK, run_all
+from .tables import write_tables
+
+
+def main(out, quick: bool = False, processes: int | None = None, log=print) -> dict:
+    """Run everything and write figures, tables, claims.csv and report.md into ``out``; returns a summary."""
+    w0 = time.perf_counter()
+    plan = QUICK if quick else FULL
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    processes = processes or max(1, min(2, os.cpu_count() or 1))
+    results, timings = run_all(plan, processes, log)
+    with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # NaN means of empty groups (e.g. no slipping sphere)
+        rows1, rows2 = write_tables(plan, results, out, log)
+        figs = write_figures(plan, results, out, log)
+        cl = evaluate(plan, results, rows1, rows2)
+    wall = time.perf_counter() - w0
+    write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out)
+    for c in cl:
+        log(f"[reproduce] {c['id']}: {'pass' if c['pass'] else 'FAIL'} — {c['measured']}")
+    log(f"[reproduce] done in {wall:.1f} s wall; report: {out / 'report.md'}")
+    return {"claims": cl, "table1": rows1, "table2": rows2, "figures": figs, "timings": timings, "wall": wall}
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Reproduce the paper's figures, tables and claims.")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--quick", action="store_true", help="reduced version (CI)")
+    args = parser.parse_args()
+    main(args.out, quick=args.quick)
+    sys.exit(0)

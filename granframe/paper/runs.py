@@ -1,0 +1,231 @@
+"""What the reproduction runs, and running it: the plan, the thermalised starts, one run per task.
+
+Each start (size, seed, box) is thermalised once at an rms speed of 1 m/s and scaled to the speed
+of its config (elastic frictionless dynamics is scale-free); every task then runs one scenario
+config from its start, recording the observables of :class:`granframe.analysis.Recorder` at
+exact sampling times. Tasks run in a pool of processes. Times in s, energies in J.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import attrs
+import numpy as np
+
+from ..analysis import Recorder, sampling_times
+from ..config import load_config, with_overrides
+from ..core import layout as L
+from ..core.errors import InelasticCollapseError
+from ..initial import paper_initial_state
+from . import appendix as A
+from .scenarios import NAMES, load_scenario, override
+
+FIG6_TIMES = (0.0, 1.18, 2.56)  #: s, the times of the paper's Fig. 6
+SPEED_TIMES = (0.0, 0.06, 0.3, 1.18, 2.269)  #: s, P(v) evaluation times (Fig. 19 uses 0 and 2.269 s)
+
+
+@attrs.frozen
+class Plan:
+    """What to run. Sizes in spheres, times in s."""
+
+    seeds: tuple = (1, 2, 3, 4, 5)
+    sizes: tuple = (50, 100, 200, 500, 1000, 1600)
+    periodic_sizes: tuple = (200, 500, 1000, 1600)
+    big: int = 1600  #: N of Fig. 4 and of the periodic box (Figs 16–18)
+    rms_sweep: tuple = (0.2, 0.4, 0.8, 1.6)  #: m/s, start energies for the time-to-rest study
+    collisions_per_particle: float | None = None  #: None: as in the config files (1000)
+    t_sample: float = 10.0  #: sampling window of the friction runs
+    t_stop: float | None = None  #: None: the configs' stopping time (1e4 s) for the frictionless runs
+    nodes: int = 48  #: Gauss–Legendre nodes per dimension of the Appendix simulation
+    measure_events: int = 300_000  #: event budget of a run stepped event by event (per-collision losses)
+
+
+FULL = Plan()
+QUICK = Plan(seeds=(1, 2), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=1000, rms_sweep=(0.2, 0.8),
+             collisions_per_particle=200, t_sample=8.0, t_stop=100.0, measure_events=50_000)
+
+
+def _initial_key(data) -> tuple:
+    """Everything the thermalised start depends on except the speed scale (elastic dynamics scale)."""
+    cfg = load_config(data)
+    p = cfg.particles
+    return (p.n, cfg.seed, cfg.boundary.periodic, tuple(cfg.boundary.size), p.diameter, p.particle_mass,
+            p.initial.collisions_per_particle)
+
+
+def _thermalise(data):
+    """The paper's thermalised start for config ``data`` at rms speed 1 m/s (scaled later), and the CPU time."""
+    t0 = time.process_time()
+    cfg = load_config(data)
+    p = cfg.particles
+    if p.initial.kind != "paper":
+        raise ValueError(f"particles.initial.kind = {p.initial.kind!r} is not supported here: use 'paper'")
+    state = paper_initial_state(n=p.n, seed=cfg.seed, size=tuple(cfg.boundary.size), diameter=p.diameter,
+                                rms_speed=1.0, collisions_per_particle=p.initial.collisions_per_particle,
+                                periodic=cfg.boundary.periodic, mass=p.particle_mass)
+    return _initial_key(data), state, time.process_time() - t0
+
+
+def _scaled(state, rms_speed):
+    """Elastic frictionless thermalisation is scale-free: thermalising at λ times the speed gives, in
+    exact arithmetic, the same configuration with velocities and spins multiplied by λ. So each start is
+    thermalised once at 1 m/s and scaled to the rms speed of the config (one start serves every energy)."""
+    out = state.copy()
+    out.table[:, L.VX : L.WY + 1] *= rms_speed
+    return out
+
+
+# ----------------------------------------------------------------------------- one run
+
+
+def _run(task):
+    """Run one (scenario, size, seed): record the observables; optionally measure every collision."""
+    t0 = time.process_time()
+    cfg, state = load_config(task["cfg"]), task["state"]
+    sim = cfg.build_simulation(state)
+    size = tuple(cfg.boundary.size)
+    rec = Recorder(size, cfg.particles.diameter, snapshot_times=task["snapshots"])
+    times = task["times"]
+    sim.add_observer(rec, times=times)
+    until, until_rest = cfg.run.until, cfg.run.until_rest
+    collapse = None
+    losses = None
+    try:
+        if task.get("measure"):
+            losses = A.measure_collision_losses(sim, until=until, until_rest=until_rest,
+                                                max_events=task["measure_events"])
+            reason = sim.stop_reason or "until"
+            if losses["stop"].startswith("inelastic collapse"):
+                collapse = sim.time
+                reason = "collapse"
+            elif losses["stop"] == "max_events":  # budget spent: finish the run without measuring
+                reason = sim.run(until=until, until_rest=until_rest)
+        else:
+            reason = sim.run(until=until, until_rest=until_rest)
+    except InelasticCollapseError as exc:
+        collapse, reason = exc.time, "collapse"
+    final = sim.state
+    if reason in ("all_rest", "energy"):
+        rec.pad(times, final)
+    series = rec.series()
+    full = {}
+    for key, val in series.items():  # align on the common grid (NaN after a collapse)
+        arr = np.full(len(times), np.nan)
+        arr[: val.size] = val[: len(times)]
+        full[key] = arr
+    snaps = dict(rec.snapshots)
+    snaps["final"] = {"t": sim.time, "positions": final.positions.copy(), "velocities": final.velocities.copy(),
+                      "mass": final.mass.copy(), "radius": final.radius.copy(), "phase": final.phase.copy()}
+    return {"name": task["name"], "n": cfg.particles.n, "seed": cfg.seed, "tag": task.get("tag"),
+            "series": full, "snapshots": snaps, "time": sim.time, "reason": reason, "collapse": collapse,
+            "ledger": sim.ledger, "counts": sim.event_counts, "losses": losses, "cpu": time.process_time() - t0,
+            "e0": sim.initial_energy, "mass": float(final.mass[0]), "size": size, "times": times}
+
+
+# ----------------------------------------------------------------------------- the plan
+
+
+def _tasks(plan: Plan):
+    """(name, tag, cfg, measure, times, snapshots) for every run of the reproduction."""
+    cpp = plan.collisions_per_particle
+    base = {name: load_scenario(name) for name in NAMES}
+    friction_times = np.unique(np.concatenate((sampling_times(plan.t_sample, n_log=150, n_lin=200),
+                                               FIG6_TIMES, SPEED_TIMES)))
+    snaps = tuple(sorted(set(FIG6_TIMES + SPEED_TIMES)))
+    out = []
+    for seed in plan.seeds:
+        for n in sorted(set(plan.sizes) | {500, plan.big}):
+            cfg = override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp)
+            out.append(("walls_friction", n, cfg, n == 500, friction_times, snaps))
+        for name in ("no_friction", "constant_elastic_walls", "constant_inelastic_walls"):
+            cfg = override(base[name], seed=seed, collisions_per_particle=cpp, until=plan.t_stop)
+            t_end = cfg["run"]["until"]
+            times = np.unique(np.concatenate((sampling_times(t_end, n_log=200, n_lin=100), FIG6_TIMES)))
+            out.append((name, 500, cfg, False, times, ()))
+        for n in sorted(set(plan.periodic_sizes) | {plan.big}):
+            cfg = override(base["periodic_friction"], seed=seed, n=n, collisions_per_particle=cpp)
+            out.append(("periodic_friction", n, cfg, False, friction_times, (0.0,)))
+        for name in ("table1_constant_0_1", "table1_constant_1_m1"):
+            cfg = override(base[name], seed=seed, collisions_per_particle=cpp)
+            out.append((name, 200, cfg, True, friction_times[:2], ()))
+        for n in (500, plan.big):
+            cfg = with_overrides(override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp),
+                                 {"substrate.rolling_law": "force"})
+            out.append(("rolling_law_force", n, cfg, False, friction_times[:2], ()))
+            for rms in plan.rms_sweep:
+                if rms == base["walls_friction"]["particles"]["initial"]["rms_speed"]:
+                    continue  # the main runs
+                cfg = override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp, rms_speed=rms)
+                out.append(("rms_sweep", (n, rms), cfg, False, friction_times[:2], ()))
+    return out
+
+
+def _warm_up(tasks) -> int:
+    """Compile (or load from the cache) the event loop of every physics combination in this process,
+    so that forked workers inherit it instead of each compiling it again. Returns the count."""
+    from ..initial import lattice_state
+    from ..physics.boundary import Periodic, Walls
+    from ..physics.collision import ConstantRestitution
+    from ..physics.substrate import NoSubstrate
+    from ..simulation import Simulation
+
+    combos = {}
+    for _, _, data, *_ in tasks:
+        cfg = load_config(data)
+        key = (type(cfg.collision), type(cfg.substrate), type(cfg.boundary), type(cfg.boundary.wall_rule))
+        combos.setdefault(key, cfg)
+        box = Periodic(cfg.boundary.size) if cfg.boundary.periodic else Walls(cfg.boundary.size)
+        combos.setdefault(("thermalise", cfg.boundary.periodic), (ConstantRestitution(1.0, -1.0), NoSubstrate(), box))
+    for value in combos.values():
+        parts = value if isinstance(value, tuple) else (value.collision, value.substrate, value.boundary)
+        sim = Simulation(lattice_state(9, seed=0), *parts)
+        sim.run(max_events=20)
+    return len(combos)
+
+
+def _pool(processes):
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=processes, mp_context=ctx)
+
+
+def run_all(plan: Plan, processes: int = 2, log=print):
+    """Thermalise every start once, run every task; returns (results, timings)."""
+    tasks = _tasks(plan)
+    timings = {}
+    w0 = time.perf_counter()
+    starts = {}
+    for _, _, cfg, *_ in tasks:
+        starts.setdefault(_initial_key(cfg), cfg)
+    order = sorted(starts.values(), key=lambda c: -c["particles"]["n"])
+    count = _warm_up(tasks)
+    timings["compile"] = (time.perf_counter() - w0, time.perf_counter() - w0, count)
+    log(f"[reproduce] event loops of {count} physics combinations compiled or loaded: {time.perf_counter() - w0:.1f} s")
+    w0 = time.perf_counter()
+    with _pool(processes) as pool:
+        states = {}
+        cpu = 0.0
+        for key, state, t in pool.map(_thermalise, order):
+            states[key] = state
+            cpu += t
+        timings["thermalisation"] = (cpu, time.perf_counter() - w0, len(order))
+        log(f"[reproduce] thermalisation: {len(order)} starts, {cpu:.1f} s CPU, {time.perf_counter() - w0:.1f} s wall")
+        jobs = []
+        for name, tag, cfg, measure, times, snaps in tasks:
+            state = _scaled(states[_initial_key(cfg)], cfg["particles"]["initial"]["rms_speed"])
+            jobs.append({"name": name, "tag": tag, "cfg": cfg, "state": state, "measure": measure,
+                         "measure_events": plan.measure_events,
+                         "times": np.asarray(times), "snapshots": snaps})
+        jobs.sort(key=lambda j: -(j["cfg"]["particles"]["n"] * (20 if j["measure"] else 1)))
+        w1 = time.perf_counter()
+        results = list(pool.map(_run, jobs))
+    for name in dict.fromkeys(r["name"] for r in results):
+        rs = [r for r in results if r["name"] == name]
+        cpu = sum(r["cpu"] for r in rs)
+        timings[name] = (cpu, max(r["cpu"] for r in rs), len(rs))
+        log(f"[reproduce] {name}: {len(rs)} runs, {cpu:.1f} s CPU (longest run {max(r['cpu'] for r in rs):.2f} s)")
+    timings["runs_wall"] = time.perf_counter() - w1
+    log(f"[reproduce] all runs: {timings['runs_wall']:.1f} s wall")
+    return results, timings
