@@ -59,9 +59,10 @@ def run(config: Path = typer.Argument(..., help="Run configuration (TOML)."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file.")):
     """Run CONFIG to completion, writing trajectory, observables and checkpoints (RUN.h5.ckpt)."""
-    from . import config as C
+    from .config import load_config
+    from .workflow import run as run_config
 
-    path = C.run(C.load_config(config), out, quiet=quiet, overwrite=overwrite)
+    path = run_config(load_config(config), out, quiet=quiet, overwrite=overwrite)
     if not quiet:
         typer.echo(_summary(path))
 
@@ -71,9 +72,9 @@ def run(config: Path = typer.Argument(..., help="Run configuration (TOML)."),
 def resume(path: Path = typer.Argument(..., help="Run file of an interrupted run."),
            quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.")):
     """Continue an interrupted run from its last checkpoint; the result is bit-identical to an uninterrupted run."""
-    from . import config as C
+    from .workflow import resume as resume_run
 
-    C.resume(path, quiet=quiet)
+    resume_run(path, quiet=quiet)
     if not quiet:
         typer.echo(_summary(path))
 
@@ -117,9 +118,9 @@ def info(path: Path = typer.Argument(..., help="Run file.")):
 @_user_errors
 def check(config: Path = typer.Argument(..., help="Run configuration (TOML).")):
     """Validate CONFIG and print the complete resolved configuration."""
-    from . import config as C
+    from .config import load_config, to_toml
 
-    typer.echo(C.to_toml(C.load_config(config)), nl=False)
+    typer.echo(to_toml(load_config(config)), nl=False)
 
 
 @app.command()
@@ -132,9 +133,9 @@ def sweep(sweep_file: Path = typer.Argument(..., metavar="SWEEP.toml", help="Bas
           cache_dir: Optional[Path] = typer.Option(None, "--cache-dir", help="Shared compile cache for all workers."),
           quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only failures.")):
     """Run a parameter sweep through Dask; finished runs are skipped, failed runs retried once."""
-    from . import sweep as S
+    from .workflow.sweep import run_sweep
 
-    result = S.run_sweep(sweep_file, out, scheduler=scheduler, workers=workers, cache_dir=cache_dir,
+    result = run_sweep(sweep_file, out, scheduler=scheduler, workers=workers, cache_dir=cache_dir,
                          echo=None if quiet else typer.echo)
     for name, error in result.failed.items():
         typer.echo(f"granframe: run {name} failed: {error}", err=True)
@@ -151,9 +152,9 @@ def aggregate(folder: Path = typer.Argument(..., help="Sweep output folder."),
               observable: str = typer.Option("energy/kinetic", "--observable", help="Observable, e.g. phase/slip."),
               out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output file (default in FOLDER).")):
     """Mean ± standard deviation of an observable over seeds, per parameter point: one HDF5 file and a plot."""
-    from . import sweep as S
+    from .workflow.sweep import aggregate as aggregate_sweep
 
-    path = S.aggregate(folder, observable, out=out)
+    path = aggregate_sweep(folder, observable, out=out)
     typer.echo(f"wrote {path} and {Path(path).with_suffix('.png')}")
 
 

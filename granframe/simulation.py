@@ -134,11 +134,9 @@ class Simulation:
 
         The initial state follows the configuration (e.g. the paper's protocol) unless ``state`` is given.
         """
-        from .config import load_config, simulation_from_config
+        from .workflow.build import build_simulation  # the one upward import: config and workflow build on this
 
-        if not hasattr(config, "build_simulation"):
-            config = load_config(config)
-        return simulation_from_config(config, state)
+        return build_simulation(config, state)
 
     # ------------------------------------------------------------------ state
     def _set_state(self, state: State, time: float) -> None:

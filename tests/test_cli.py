@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import granframe as gf
 import granframe.config as C
 from granframe.cli import app
 from granframe.io import h5md
-from granframe.progress import Progress
+from granframe.workflow.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = """
@@ -137,7 +138,7 @@ def test_reproduce_calls_main_with_out_and_quick(monkeypatch, tmp_path):
 
 def test_progress_is_silent_off_terminal_and_shows_rate_on_one(small_run):
     cfg, _, _ = small_run
-    sim = C.load_config(cfg).build_simulation()
+    sim = gf.Simulation.from_config(cfg)
 
     class Terminal(io.StringIO):
         def isatty(self):

@@ -6,6 +6,8 @@ from pathlib import Path
 import pytest
 
 import granframe.config as C
+from granframe.config.toml import field_types, strategy_kind
+import granframe.workflow as W
 from granframe.physics import registry
 from granframe.physics.boundary import Periodic, Walls
 from granframe.physics.collision import ConstantRestitution, VelocityDependentRestitution
@@ -122,11 +124,11 @@ def test_relative_initial_file_is_taken_from_the_config_folder(tmp_path):
 def test_same_seed_same_state_other_seed_other_state():
     small = {"particles": {"n": 12, "initial": {"kind": "paper", "collisions_per_particle": 5}},
              "boundary": {"type": "walls", "size": [0.04, 0.04]}, "run": {"until": 1.0}}
-    a = C.build_state(C.load_config({**small, "seed": 5}))
-    b = C.build_state(C.load_config({**small, "seed": 5}))
-    c = C.build_state(C.load_config({**small, "seed": 6}))
+    a = W.build_state(C.load_config({**small, "seed": 5}))
+    b = W.build_state(C.load_config({**small, "seed": 5}))
+    c = W.build_state(C.load_config({**small, "seed": 6}))
     assert (a.table == b.table).all() and not (a.table == c.table).all()
-    sim = C.simulation_from_config({**small, "seed": 5})
+    sim = W.build_simulation({**small, "seed": 5})
     assert (sim.state.positions == a.positions).all() and sim.boundary.size == (0.04, 0.04)
     import granframe as gf
 
@@ -146,3 +148,20 @@ def test_config_reference_page_is_in_sync():
     # and every documented section key exists in the schema (catches hand edits around the tables)
     for name in ("seed", "particles", "collision", "substrate", "boundary", "run", "output"):
         assert f"| `{name}` |" in block.group(1)
+
+
+@pytest.mark.xfail(strict=True, reason="needs units and doc metadata on every built-in strategy field (issue 10, "
+                   "lead); remove this marker when the test passes")
+def test_reference_shows_units_and_doc_of_every_builtin_strategy_field():
+    missing = []
+    for entry in registry.describe_all():
+        if not entry["class"].startswith("granframe."):
+            continue
+        cls = registry.lookup(entry["kind"], entry["name"])
+        nested = {name for name, tp in field_types(cls).items() if strategy_kind(tp)}
+        for p in entry["parameters"]:
+            if not p["doc"] or (p["units"] is None and p["name"] not in nested):
+                missing.append(f"{entry['kind']} {entry['name']}.{p['name']}")
+    assert missing == []
+    reference = C.reference_markdown()
+    assert "| `mu_k` | float | `0.232` | 1 |" in reference and "| `t_contact` | float | `1e-05` | s |" in reference

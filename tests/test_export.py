@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import granframe.config as C
+import granframe.workflow as W
 from granframe.io import h5md
 from granframe.io.export import write_extxyz
 
@@ -37,7 +38,7 @@ def run_file(tmp_path_factory):
     cfg = C.load_config({"particles": {"n": 12, "initial": {"kind": "lattice", "rms_speed": 0.3}},
                          "boundary": {"type": "periodic", "size": [0.04, 0.03]},
                          "run": {"until": 0.2}, "output": {"every": 0.05}})
-    return C.run(cfg, tmp_path_factory.mktemp("export") / "p.h5", quiet=True)
+    return W.run(cfg, tmp_path_factory.mktemp("export") / "p.h5", quiet=True)
 
 
 def test_extxyz_round_trip_is_exact(run_file, tmp_path):

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 import granframe.config as C
+import granframe.workflow as W
+from granframe.workflow.progress import total_events
 from granframe.io import h5md
 
 N = 30
@@ -21,7 +23,7 @@ def walls_run(tmp_path_factory):
         "run": {"until": 0.6},
         "output": {"every": 0.02, "checkpoint_every_events": 200},
     })
-    out = C.run(cfg, tmp_path_factory.mktemp("h5md") / "walls.h5", quiet=True)
+    out = W.run(cfg, tmp_path_factory.mktemp("h5md") / "walls.h5", quiet=True)
     return cfg, out
 
 
@@ -51,9 +53,9 @@ def test_h5md_layout_and_units(walls_run):
 
 def test_output_is_a_valid_input_and_reproduces_the_run(walls_run, tmp_path):
     cfg, out = walls_run
-    again = h5md.read_config(out)
+    again = W.config_of_run(out)
     assert again == cfg
-    second = C.run(again, tmp_path / "again.h5", quiet=True)
+    second = W.run(again, tmp_path / "again.h5", quiet=True)
     a, b = h5md.read_frames(out), h5md.read_frames(second)
     for name in ("time", "position", "velocity", "spin", "phase"):
         np.testing.assert_array_equal(a[name], b[name])
@@ -116,7 +118,7 @@ def test_periodic_box_is_marked_periodic(tmp_path):
         "boundary": {"type": "periodic", "size": [0.05, 0.05]},
         "run": {"until": 0.1}, "output": {"every": 0.05, "what": ["position", "phase"]},
     })
-    out = C.run(cfg, tmp_path / "p.h5", quiet=True)
+    out = W.run(cfg, tmp_path / "p.h5", quiet=True)
     frames = h5md.read_frames(out)
     assert frames["boundary"] == ["periodic", "periodic", "none"]
     assert "velocity" not in frames and frames["position"].shape == (3, 20, 3)
@@ -126,7 +128,7 @@ def test_periodic_box_is_marked_periodic(tmp_path):
 def test_existing_output_is_not_overwritten_silently(walls_run):
     cfg, out = walls_run
     with pytest.raises(FileExistsError, match="exists"):
-        C.run(cfg, out, quiet=True)
+        W.run(cfg, out, quiet=True)
 
 
 def test_initial_state_from_a_run_file(walls_run, tmp_path):
@@ -137,28 +139,27 @@ def test_initial_state_from_a_run_file(walls_run, tmp_path):
     np.testing.assert_array_equal(state.velocities, frames["velocity"][5][:, :2])
     cfg = C.load_config({"particles": {"n": N, "initial": {"kind": "file", "path": str(out), "frame": 5}},
                          "boundary": {"type": "walls", "size": [0.06, 0.06]}, "run": {"until": 0.0}})
-    np.testing.assert_array_equal(C.build_state(cfg).positions, state.positions)
+    np.testing.assert_array_equal(W.build_state(cfg).positions, state.positions)
     with pytest.raises(C.ConfigError, match="particles.n = 31 does not match the 30 spheres"):
-        C.build_state(C.load_config({"particles": {"n": 31, "initial": {"kind": "file", "path": str(out)}},
+        W.build_state(C.load_config({"particles": {"n": 31, "initial": {"kind": "file", "path": str(out)}},
                                      "run": {"until": 0.0}}))
 
 
 def test_writers_time_and_event_triggers(tmp_path):
-    from granframe import writers
 
     cfg = C.load_config({"particles": {"n": 20, "initial": {"kind": "paper", "collisions_per_particle": 10}},
                          "boundary": {"type": "walls", "size": [0.05, 0.05]}, "run": {"until": 1.0}})
-    sim = cfg.build_simulation()
-    h5 = h5md.H5MDWriter.create(tmp_path / "w.h5", cfg, sim, what=("position",))
-    writers.every_time(sim, h5.write_observables, every=0.004)
-    writers.every_time(sim, h5.write_frame, every=0.02)
+    sim = W.build_simulation(cfg)
+    h5 = h5md.H5MDWriter.create(tmp_path / "w.h5", sim, ("position",), C.to_toml(cfg), C.to_dict(cfg))
+    sim.add_observer(h5.write_observables, every=0.004)
+    sim.add_observer(h5.write_frame, every=0.02)
     fired = []
-    log = writers.EventObserver(lambda s: fired.append(writers.total_events(s)), every_events=50)
+    log = W.EventObserver(lambda s: fired.append(total_events(s)), every_events=50)
     with pytest.raises(ValueError, match="needs until= or until_rest=True"):
-        writers.drive(sim, max_events=300)
-    reason = writers.drive(sim, until=1.0, max_events=300, event_observers=[log])
+        W.drive(sim, max_events=300)
+    reason = W.drive(sim, until=1.0, max_events=300, event_observers=[log])
     h5.close("finished", stop_reason=reason)
-    assert reason == "max_events" and writers.total_events(sim) == 300
+    assert reason == "max_events" and total_events(sim) == 300
     # one firing per 50 events passed, each at a chunk end at or after its multiple of 50
     assert len(fired) == len(set(f // 50 for f in fired)) and all(f >= 50 for f in fired)
     assert fired[-1] == 300

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import granframe.config as C
+import granframe.workflow as W
 from granframe.io import checkpoint, h5md
 
 CONFIG = """
@@ -58,7 +59,7 @@ def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("reference")
     cfg_path = d / "run.toml"
     cfg_path.write_text(CONFIG)
-    out = C.run(C.load_config(cfg_path), d / "ref.h5", quiet=True)
+    out = W.run(C.load_config(cfg_path), d / "ref.h5", quiet=True)
     return cfg_path, out
 
 
@@ -69,7 +70,7 @@ def test_checkpoint_restores_engine_bit_for_bit(reference):
     assert ckpt["status"] == "finished"
     from granframe.core.state import State
 
-    sim = C.load_config(cfg_path).build_simulation(State.from_table(ckpt["initial_table"].copy()))
+    sim = W.build_simulation(cfg_path, State.from_table(ckpt["initial_table"].copy()))
     checkpoint.restore(sim, ckpt)
     for name, arr in sim.scheduler.arrays().items():
         np.testing.assert_array_equal(arr, ckpt["engine"][name], err_msg=name)
@@ -122,7 +123,7 @@ def test_kill_and_resume_is_bit_identical(reference, tmp_path):
 def test_resume_of_finished_run_changes_nothing(reference):
     _, ref = reference
     before = h5md.read_observables(ref)
-    assert C.resume(ref, quiet=True) == ref
+    assert W.resume(ref, quiet=True) == ref
     after = h5md.read_observables(ref)
     for name in before:
         np.testing.assert_array_equal(before[name], after[name])

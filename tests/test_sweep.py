@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 import granframe.config as C
 from granframe.cli import app
-from granframe import sweep as S
+from granframe.workflow import sweep as S
+from granframe.workflow import config_of_run
 from granframe.io import h5md
 
 BASE = """
@@ -60,7 +61,7 @@ def test_local_cluster_sweep_restart_and_aggregate(tmp_path):
     assert not result.failed and not result.skipped
     manifest = json.loads((out / "sweep.json").read_text())
     for r in manifest["runs"]:
-        cfg = h5md.read_config(out / r["file"])
+        cfg = config_of_run(out / r["file"])
         assert cfg.substrate.mu_k == r["params"]["substrate.mu_k"] and cfg.seed == r["seed"]
 
     # interrupted sweep: one run lost its output; starting it again (from the command line) runs only that one

@@ -84,11 +84,9 @@ def _element(group, name, shape, dtype, unit, clock):
     return _extendable(elem, "value", shape, dtype, unit)
 
 
-def _write_parameters(group, cfg) -> None:
-    from ..config import to_toml
-
+def _write_parameters(group, config_text: str, parameters: dict) -> None:
     group.attrs["units"] = "SI: m, s, kg, rad, J"
-    group.create_dataset("config", data=to_toml(cfg), dtype=h5py.string_dtype())
+    group.create_dataset("config", data=config_text, dtype=h5py.string_dtype())
 
     def attrs_of(g, table):
         for key, value in table.items():
@@ -99,7 +97,7 @@ def _write_parameters(group, cfg) -> None:
                     value = np.array(value, dtype=h5py.string_dtype())
                 g.attrs[key] = value
 
-    attrs_of(group, cfg.to_dict())
+    attrs_of(group, parameters)
 
 
 class H5MDWriter:
@@ -124,8 +122,12 @@ class H5MDWriter:
         file.swmr_mode = True
 
     @classmethod
-    def create(cls, path, cfg, sim, what):
-        """A new file for ``sim`` run from ``cfg`` (frame datasets for the fields ``what``)."""
+    def create(cls, path, sim, what, config_text: str, parameters: dict):
+        """A new file for ``sim`` with frame datasets for the fields ``what``.
+
+        ``config_text`` — the resolved run configuration (TOML) stored as ``parameters/config``;
+        ``parameters`` — the same as nested tables, stored as attributes of ``parameters/<table>``.
+        """
         path = Path(path)
         f = h5py.File(path, "w", libver="latest")
         h5 = f.create_group("h5md")
@@ -166,7 +168,7 @@ class H5MDWriter:
             dset = _extendable(elem, "value", (len(names),), dtype, unit)
             dset.attrs["names"] = np.array(names, dtype=h5py.string_dtype())
             dset.attrs["description"] = DESCRIPTIONS[group]
-        _write_parameters(f.create_group("parameters"), cfg)
+        _write_parameters(f.create_group("parameters"), config_text, parameters)
         return cls(path, f, what)
 
     @classmethod
@@ -265,7 +267,8 @@ def _complete(f, group: str) -> int:
 
 
 def read_frames(path) -> dict:
-    """Trajectory arrays: ``time`` (T,), ``step``, each stored field (T, N, 3) or (T, N), ``radius``, ``mass``, ``box``."""
+    """Trajectory arrays: ``time`` (T,), ``step``, each stored field (T, N, 3) or (T, N), ``radius``, ``mass``,
+    ``box``."""
     with open_run(path) as f:
         traj = f[TRAJECTORY]
         k = _complete(f, TRAJECTORY)
@@ -296,13 +299,6 @@ def read_config_text(path) -> str:
     with open_run(path) as f:
         text = f["parameters/config"][()]
         return text.decode() if isinstance(text, bytes) else text
-
-
-def read_config(path):
-    """The :class:`~granframe.config.RunConfig` of a run file (the output is a valid input)."""
-    from ..config import load_config, parse_toml
-
-    return load_config(parse_toml(read_config_text(path), str(path)))
 
 
 def run_status(path) -> str | None:

@@ -20,6 +20,7 @@ from ..config import load_config, with_overrides
 from ..core import layout as L
 from ..core.errors import InelasticCollapseError
 from ..initial import paper_initial_state
+from ..simulation import Simulation
 from . import appendix as A
 from .scenarios import NAMES, load_scenario, override
 
@@ -85,7 +86,7 @@ def _run(task):
     """Run one (scenario, size, seed): record the observables; optionally measure every collision."""
     t0 = time.process_time()
     cfg, state = load_config(task["cfg"]), task["state"]
-    sim = cfg.build_simulation(state)
+    sim = Simulation.from_config(cfg, state)
     size = tuple(cfg.boundary.size)
     rec = Recorder(size, cfg.particles.diameter, snapshot_times=task["snapshots"])
     times = task["times"]

@@ -1,13 +1,13 @@
-"""Writers attachable to a Simulation, with time or event-count triggers, and the run driver.
+"""A run session: one config run to completion with H5MD output, checkpoints and a progress bar.
 
-* Time triggers use :meth:`Simulation.add_observer` semantics: a callback fires at the exact times
-  ``start + k·every`` (s), seeing the exact state there (``every_time``).
-* Event triggers fire after the chunk of events in which the event count (the sum of
-  ``sim.event_counts``) reached a multiple of ``every_events`` (:class:`EventObserver`).
-* :func:`drive` runs a simulation in chunks of about half a second, honours event triggers and
-  calls ``on_chunk`` after each chunk (progress bars). Splitting a run into chunks does not change its trajectory.
-* :class:`RunSession` is a complete run: H5MD frames and observables, atomic checkpoints,
-  progress, resume after a kill with a bit-identical continuation.
+* Time triggers are :meth:`Simulation.add_observer` observers anchored at t = 0, so a resumed run
+  samples the same exact times as the original.
+* Event triggers (:class:`EventObserver`) fire after the chunk of events in which the event count
+  (the sum of ``sim.event_counts``) reached another multiple of ``every_events``.
+* :func:`drive` runs a simulation in chunks of about half a second of wall time, honours event
+  triggers and calls ``on_chunk`` after each chunk (progress bars). Chunking never changes the trajectory.
+* :class:`RunSession` ties them together: frames and observables, atomic checkpoints, progress,
+  and resume after a kill with a bit-identical continuation.
 """
 
 from __future__ import annotations
@@ -16,21 +16,11 @@ import time as _time
 from pathlib import Path
 from typing import Callable
 
-from .simulation import Observer
-
-
-def total_events(sim) -> int:
-    """Events processed so far (all kinds in ``sim.event_counts``, bookkeeping included)."""
-    return int(sum(sim.event_counts.values()))
-
-
-def every_time(sim, callback: Callable, every: float, start: float = 0.0, index: int = 0) -> Observer:
-    """Attach ``callback(sim)`` at times ``start + k·every`` (s) for k ≥ ``index``; returns the Observer.
-
-    Unlike ``sim.add_observer`` the sampling grid is anchored at ``start`` (not at ``sim.time``),
-    so a resumed run samples the same times as the original.
-    """
-    return sim.add_observer(callback, every=every, start=start, index=index)
+from ..config import load_config, parse_toml, to_dict, to_toml
+from ..core.state import State
+from ..io import checkpoint, h5md
+from .build import build_simulation
+from .progress import Progress, total_events
 
 
 class EventObserver:
@@ -66,9 +56,7 @@ def drive(sim, *, until=None, until_rest=False, max_events=None, event_observers
         done = total_events(sim)
         if max_events is not None and done >= max_events:
             return "max_events"
-        budget = chunk
-        for eo in event_observers:
-            budget = min(budget, eo.next_at - done)
+        budget = min([chunk, *(eo.next_at - done for eo in event_observers)])
         if max_events is not None:
             budget = min(budget, max_events - done)
         wall = _time.perf_counter()
@@ -90,32 +78,25 @@ class RunSession:
     """A run of a config to completion: output file, writers, checkpoints, progress."""
 
     def __init__(self, cfg, out: Path, sim, writer, quiet: bool):
-        from .config import to_toml
-
         self.cfg = cfg
         self.out = out
         self.sim = sim
         self.writer = writer
         self.quiet = quiet
         self.config_text = to_toml(cfg)
-        from .io.checkpoint import checkpoint_path
-
-        self.ckpt = checkpoint_path(out)
+        self.checkpoint_file = checkpoint.checkpoint_path(out)
 
     # ------------------------------------------------------------------ entry points
     @classmethod
     def start(cls, cfg, out: Path, quiet=False, resume=False, overwrite=False) -> Path:
-        from .io.checkpoint import checkpoint_path
-        from .io.h5md import H5MDWriter
-
-        if resume and checkpoint_path(out).exists():
+        if resume and checkpoint.checkpoint_path(out).exists():
             return cls.resume(out, quiet=quiet)
         if out.exists() and not (overwrite or resume):
             raise FileExistsError(f"{str(out)!r} exists: continue it with resume, or overwrite it")
         out.parent.mkdir(parents=True, exist_ok=True)
-        sim = cfg.build_simulation()
-        checkpoint_path(out).unlink(missing_ok=True)
-        writer = H5MDWriter.create(out, cfg, sim, cfg.output.what)
+        sim = build_simulation(cfg)
+        checkpoint.checkpoint_path(out).unlink(missing_ok=True)
+        writer = h5md.H5MDWriter.create(out, sim, cfg.output.what, to_toml(cfg), to_dict(cfg))
         self = cls(cfg, out, sim, writer, quiet)
         self._attach(frame_index=0, sample_index=0)
         self._checkpoint()
@@ -123,47 +104,39 @@ class RunSession:
 
     @classmethod
     def resume(cls, out: Path, quiet=False) -> Path:
-        from .config import load_config, parse_toml
-        from .io import checkpoint, h5md
-        from .core.state import State
-
-        ckpt = checkpoint.load(checkpoint.checkpoint_path(out))
-        if ckpt["status"] == "finished" and h5md.run_status(out) == "finished":
+        saved = checkpoint.load(checkpoint.checkpoint_path(out))
+        if saved["status"] == "finished" and h5md.run_status(out) == "finished":
             return out
-        cfg = load_config(parse_toml(ckpt["config"], str(out)))
-        sim = cfg.build_simulation(State.from_table(ckpt["initial_table"].copy()))
-        checkpoint.restore(sim, ckpt)
-        c = ckpt["counters"]
-        h5md.truncate(out, c["frames"], c["samples"])
+        cfg = load_config(parse_toml(saved["config"], str(out)))
+        sim = build_simulation(cfg, State.from_table(saved["initial_table"].copy()))
+        checkpoint.restore(sim, saved)
+        counters = saved["counters"]
+        h5md.truncate(out, counters["frames"], counters["samples"])
         writer = h5md.H5MDWriter.reopen(out)
         self = cls(cfg, out, sim, writer, quiet)
-        self._attach(frame_index=c["frame_index"], sample_index=c["sample_index"])
+        self._attach(frame_index=counters["frame_index"], sample_index=counters["sample_index"])
         return self._execute()
 
     # ------------------------------------------------------------------ machinery
     def _attach(self, frame_index: int, sample_index: int) -> None:
         out = self.cfg.output
-        w = self.writer
         # observables first: at a shared time a reader never sees more frames than observable samples
-        self.samples_obs = every_time(self.sim, w.write_observables,
-                                      out.sample_every, index=sample_index)
-        self.frames_obs = None
+        self.samples_observer = self.sim.add_observer(self.writer.write_observables, every=out.sample_every,
+                                                      start=0.0, index=sample_index)
+        self.frames_observer = None
         if out.what:
-            self.frames_obs = every_time(self.sim, w.write_frame, out.every,
-                                         index=frame_index)
+            self.frames_observer = self.sim.add_observer(self.writer.write_frame, every=out.every, start=0.0,
+                                                         index=frame_index)
 
     def _counters(self) -> dict:
-        return {"frame_index": self.frames_obs.index if self.frames_obs else 0, "sample_index": self.samples_obs.index,
+        return {"frame_index": self.frames_observer.index if self.frames_observer else 0,
+                "sample_index": self.samples_observer.index,
                 "frames": self.writer.frames, "samples": self.writer.samples}
 
     def _checkpoint(self, status="running", stop_reason="") -> None:
-        from .io import checkpoint
-
-        checkpoint.save(self.ckpt, self.sim, self.config_text, self._counters(), status, stop_reason)
+        checkpoint.save(self.checkpoint_file, self.sim, self.config_text, self._counters(), status, stop_reason)
 
     def _execute(self) -> Path:
-        from .progress import Progress
-
         run = self.cfg.run
         sim = self.sim
         t0 = _time.perf_counter()
@@ -176,13 +149,28 @@ class RunSession:
             except BaseException as exc:
                 self.writer.close("failed", error=f"{type(exc).__name__}: {exc}"[:500])
                 raise
-        last = [o.next_time(sim.time) - o.every for o in (self.samples_obs, self.frames_obs) if o is not None]
-        if any(t < sim.time for t in last):
+        observers = [o for o in (self.samples_observer, self.frames_observer) if o is not None]
+        if any(o.next_time(sim.time) - o.every < sim.time for o in observers):
             # the run stopped between sampling times: record the final state as one more sample
             self.writer.write_observables(sim)
-            if self.frames_obs is not None:
+            if self.frames_observer is not None:
                 self.writer.write_frame(sim)
         self.writer.close("finished", stop_reason=reason, final_time=sim.time,
                           wall_seconds=_time.perf_counter() - t0, events=total_events(sim))
         self._checkpoint("finished", reason)
         return self.out
+
+
+def run(config, out, quiet: bool = False, resume: bool = False, overwrite: bool = False) -> Path:
+    """Run ``config`` (path, dict or RunConfig) to completion, writing H5MD output to ``out`` and
+    atomic checkpoints beside it (``OUT.ckpt``).
+
+    ``resume=True`` continues from the checkpoint if there is one (else starts afresh). An existing
+    ``out`` is replaced only with ``overwrite=True``. Returns the output path.
+    """
+    return RunSession.start(load_config(config), Path(out), quiet=quiet, resume=resume, overwrite=overwrite)
+
+
+def resume(path, quiet: bool = False) -> Path:
+    """Continue the run whose output is ``path`` from its last checkpoint (bit-identical continuation)."""
+    return RunSession.resume(Path(path), quiet=quiet)

@@ -28,9 +28,12 @@ import traceback
 from pathlib import Path
 
 import attrs
+import h5py
 import numpy as np
 
-from .config import STRATEGY_KEY, ConfigError, load_config, parse_toml, to_toml, with_overrides
+from ..config import STRATEGY_KEY, ConfigError, load_config, parse_toml, to_dict, to_toml, with_overrides
+from ..io.h5md import read_observables, run_status
+from .session import run
 
 CACHE_VARIABLES = ("GRANFRAME_CACHE_DIR", "NUMBA_CACHE_DIR")
 
@@ -97,7 +100,7 @@ def expand(data: dict) -> list[RunSpec]:
     else:
         points = [{}]
     try:
-        resolved = load_config(base).to_dict()
+        resolved = to_dict(load_config(base))
     except ConfigError as exc:
         raise ConfigError(f"sweep base config: {exc}") from None
     runs = []
@@ -161,9 +164,6 @@ def _set_environment(env: dict) -> None:
 
 def run_one(config_text: str, out: str, env: dict) -> dict:
     """Run (or resume) one sweep run on a worker; returns its summary. Appends to ``<out>.log``."""
-    from . import config as C
-    from .io.h5md import run_status
-
     _set_environment(env)
     log = Path(out + ".log")
     t0 = time.perf_counter()
@@ -171,7 +171,7 @@ def run_one(config_text: str, out: str, env: dict) -> dict:
         fh.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} attempt on pid {os.getpid()}\n")
     try:
         if run_status(out) != "finished":
-            C.run(C.load_config(parse_toml(config_text, out)), out, quiet=True, resume=True, overwrite=True)
+            run(load_config(parse_toml(config_text, out)), out, quiet=True, resume=True, overwrite=True)
     except BaseException as exc:
         with log.open("a") as fh:
             fh.write(f"failed: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
@@ -186,8 +186,6 @@ def run_sweep(path, out, scheduler: str | None = None, workers: int | None = Non
               echo=None) -> SweepResult:
     """Run every run of sweep file ``path`` into folder ``out``; see the module docstring."""
     from dask.distributed import Client, LocalCluster, as_completed
-
-    from .io.h5md import run_status
 
     path = Path(path)
     try:
@@ -269,10 +267,6 @@ def aggregate(folder, observable: str, out=None) -> Path:
     times; a run that stopped earlier (at rest) keeps its final value to the end of the longest one.
     Only finished runs are used.
     """
-    import h5py
-
-    from .io.h5md import read_observables, run_status
-
     folder = Path(folder)
     manifest = _manifest(folder)
     groups: dict[int, list] = {}
@@ -314,7 +308,6 @@ def aggregate(folder, observable: str, out=None) -> Path:
 
 def plot_aggregate(path, png) -> Path:
     """Plot an aggregate file: mean curves with ± std bands, one per parameter point."""
-    import h5py
     import matplotlib
 
     matplotlib.use("Agg")

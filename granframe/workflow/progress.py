@@ -11,6 +11,11 @@ import time
 from tqdm import tqdm
 
 
+def total_events(sim) -> int:
+    """Events processed so far (all kinds in ``sim.event_counts``, bookkeeping included)."""
+    return int(sum(sim.event_counts.values()))
+
+
 class Progress:
     """``with Progress(sim, until=10.0) as bar: ... bar.update(sim)``.
 
@@ -23,7 +28,7 @@ class Progress:
         self.enabled = not quiet and hasattr(stream, "isatty") and stream.isatty()
         self.until = until
         self._t0 = sim.time
-        self._events0 = _events(sim)
+        self._events0 = total_events(sim)
         self._wall0 = time.perf_counter()
         self.bar = None
         if self.enabled:
@@ -35,7 +40,7 @@ class Progress:
 
     def _text(self, sim) -> str:
         wall = max(time.perf_counter() - self._wall0, 1e-9)
-        rate = (_events(sim) - self._events0) / wall
+        rate = (total_events(sim) - self._events0) / wall
         text = f"t = {sim.time:.4g} s, {rate:,.0f} events/s"
         if self.until is None and sim.initial_energy > 0:
             text += f", E/E0 = {sim.ledger['kinetic'] / sim.initial_energy:.3g}"
@@ -60,6 +65,3 @@ class Progress:
         self.close()
         return False
 
-
-def _events(sim) -> int:
-    return int(sum(sim.event_counts.values()))

@@ -1,0 +1,212 @@
+"""The run configuration as attrs tables: seed, particles, the three strategies, run control, output.
+
+Every field carries ``metadata`` with its ``doc`` and, where it has one, its SI ``units``; the
+config reference page is generated from them (:mod:`granframe.config.reference`). Defaults that
+belong to the simulation (``collapse_dt``, ``stop_ratio`` …) or to the paper's start
+(``rms_speed``, ``collisions_per_particle``) are read from the signatures that define them.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import typing
+
+import attrs
+
+from ..core.state import STEEL_DENSITY
+from ..core.validation import in_range, non_negative, one_of, positive
+from ..initial import paper_initial_state
+from ..physics.base import Boundary, CollisionRule, SubstrateModel
+from ..physics.boundary import Walls
+from ..physics.collision import VelocityDependentRestitution
+from ..physics.substrate import RollingKineticFriction
+from ..simulation import Simulation
+
+
+class ConfigError(ValueError):
+    """A configuration error; the message is one line that names the key path."""
+
+
+#: strategy kind → base class of its strategies (the table names of RunConfig)
+STRATEGY_BASES = {"collision": CollisionRule, "substrate": SubstrateModel, "boundary": Boundary}
+OUTPUT_FIELDS = ("position", "velocity", "spin", "phase")
+
+
+def _keyword_defaults(function) -> dict:
+    return {name: p.default for name, p in inspect.signature(function).parameters.items()
+            if p.default is not inspect.Parameter.empty}
+
+
+SIMULATION_DEFAULTS = _keyword_defaults(Simulation.__init__)
+PAPER_START_DEFAULTS = _keyword_defaults(paper_initial_state)
+
+
+def _optional(validator):
+    def check(inst, attribute, value):
+        if value is not None:
+            validator(inst, attribute, value)
+
+    return check
+
+
+def _integer_at_least(lo):
+    def check(inst, attribute, value):
+        if value < lo:
+            raise ValueError(f"{type(inst).__name__}.{attribute.name} = {value!r} is out of range: "
+                             f"allowed integer {attribute.name} ≥ {lo}")
+
+    return check
+
+
+def _subset_of(choices):
+    def check(inst, attribute, value):
+        for v in value:
+            if v not in choices:
+                raise ValueError(f"{type(inst).__name__}.{attribute.name} = {list(value)!r} is not allowed: "
+                                 f"entries must be among {', '.join(map(repr, choices))}")
+        if len(set(value)) != len(value):
+            raise ValueError(f"{type(inst).__name__}.{attribute.name} = {list(value)!r} repeats an entry")
+
+    return check
+
+
+def _doc(text: str, units: str | None = None) -> dict:
+    return {"doc": text} if units is None else {"doc": text, "units": units}
+
+
+@attrs.frozen
+class InitialConfig:
+    """Initial condition.
+
+    ``kind``: ``"paper"`` (lattice, random velocities, ``collisions_per_particle`` elastic frictionless
+    collisions per sphere, then spins set to rolling — the paper's protocol), ``"lattice"`` (lattice and
+    random velocities, zero spins, no thermalisation) or ``"file"`` (the last frame, or ``frame``, of a
+    granframe H5MD file, or an ``.npz`` file with ``positions``, ``velocities``, ``spins``, ``radius``,
+    ``mass``). ``rms_speed`` (m/s) sets the root-mean-square speed of the lattice start.
+    """
+
+    kind: str = attrs.field(default="paper", validator=one_of("paper", "lattice", "file"),
+                            metadata=_doc("initial condition: paper, lattice or file"))
+    rms_speed: float = attrs.field(default=PAPER_START_DEFAULTS["rms_speed"], validator=non_negative,
+                                   metadata=_doc("root-mean-square speed of the lattice start", "m/s"))
+    collisions_per_particle: float = attrs.field(
+        default=PAPER_START_DEFAULTS["collisions_per_particle"], validator=non_negative,
+        metadata=_doc("elastic frictionless collisions per sphere before the run (kind = paper)", "1"))
+    path: typing.Optional[str] = attrs.field(
+        default=None, metadata=_doc("H5MD run file or .npz (kind = file); relative to the config file"))
+    frame: int = attrs.field(default=-1, metadata=_doc("frame of the run file to start from (-1: last)"))
+
+    def __attrs_post_init__(self):
+        if self.kind == "file" and not self.path:
+            raise ValueError("InitialConfig.path is missing: kind = 'file' needs path = '<file.h5 or file.npz>'")
+
+
+@attrs.frozen
+class ParticlesConfig:
+    """The spheres: count ``n``, ``diameter`` (m), and ``density`` (kg/m³) or ``mass`` (kg) —
+    at most one of the two; neither means steel, 7850 kg/m³."""
+
+    n: int = attrs.field(default=PAPER_START_DEFAULTS["n"], validator=_integer_at_least(1),
+                         metadata=_doc("number of spheres", "1"))
+    diameter: float = attrs.field(default=PAPER_START_DEFAULTS["diameter"], validator=positive,
+                                  metadata=_doc("sphere diameter", "m"))
+    density: typing.Optional[float] = attrs.field(
+        default=None, validator=_optional(positive),
+        metadata=_doc(f"material density (default steel, {STEEL_DENSITY:g})", "kg/m³"))
+    mass: typing.Optional[float] = attrs.field(default=None, validator=_optional(positive),
+                                               metadata=_doc("mass of one sphere (instead of density)", "kg"))
+    initial: InitialConfig = attrs.field(factory=InitialConfig, metadata=_doc("initial condition table"))
+
+    def __attrs_post_init__(self):
+        if self.density is not None and self.mass is not None:
+            raise ValueError("ParticlesConfig.mass: give density (kg/m³) or mass (kg), not both")
+
+    @property
+    def particle_mass(self) -> float:
+        """Mass of one sphere, kg."""
+        if self.mass is not None:
+            return self.mass
+        rho = STEEL_DENSITY if self.density is None else self.density
+        return rho * 4.0 / 3.0 * math.pi * (self.diameter / 2) ** 3
+
+
+@attrs.frozen
+class RunControl:
+    """When the run stops: at time ``until`` (s), at rest (``until_rest``: every sphere at rest, or
+    E/E0 < ``stop_ratio``), or after ``max_events`` events — whichever comes first.
+    ``collapse_dt`` (s) and ``collapse_count`` tune inelastic-collapse detection (see Simulation)."""
+
+    until: typing.Optional[float] = attrs.field(default=None, validator=_optional(non_negative),
+                                                metadata=_doc("stop at this time", "s"))
+    until_rest: bool = attrs.field(default=False,
+                                   metadata=_doc("stop when every sphere rests or E/E0 < stop_ratio"))
+    stop_ratio: float = attrs.field(default=SIMULATION_DEFAULTS["stop_ratio"],
+                                    validator=in_range(0.0, 1.0, hi_open=True),
+                                    metadata=_doc("kinetic-energy ratio E/E0 that counts as rest", "1"))
+    max_events: typing.Optional[int] = attrs.field(
+        default=None, validator=_optional(_integer_at_least(1)),
+        metadata=_doc("stop after this many events (all kinds, since t = 0)"))
+    collapse_dt: float = attrs.field(
+        default=SIMULATION_DEFAULTS["collapse_dt"], validator=non_negative,
+        metadata=_doc("collision interval below which repeated collisions count towards inelastic collapse", "s"))
+    collapse_count: int = attrs.field(default=SIMULATION_DEFAULTS["collapse_count"], validator=_integer_at_least(1),
+                                      metadata=_doc("that many rapid collisions in a row signal inelastic collapse"))
+
+    def __attrs_post_init__(self):
+        if self.until is None and not self.until_rest:
+            raise ValueError("RunControl.until is missing: set until (s) or until_rest = true (max_events alone "
+                             "would never end once every sphere rests)")
+
+
+@attrs.frozen
+class OutputConfig:
+    """What is written and how often: trajectory frames every ``every`` s (fields ``what``),
+    observables (energies, phase counts, event counts) every ``observables_every`` s (default:
+    ``every``; at most ``every``), a checkpoint every ``checkpoint_every_events`` events."""
+
+    every: float = attrs.field(default=0.01, validator=positive,
+                               metadata=_doc("interval between trajectory frames", "s"))
+    observables_every: typing.Optional[float] = attrs.field(
+        default=None, validator=_optional(positive),
+        metadata=_doc("interval between observable samples (default: every; at most every)", "s"))
+    checkpoint_every_events: int = attrs.field(default=5_000_000, validator=_integer_at_least(1),
+                                               metadata=_doc("events between checkpoints"))
+    what: tuple[str, ...] = attrs.field(default=OUTPUT_FIELDS, converter=tuple, validator=_subset_of(OUTPUT_FIELDS),
+                                        metadata=_doc("trajectory fields: position, velocity, spin, phase"))
+
+    def __attrs_post_init__(self):
+        if self.observables_every is not None and self.observables_every > self.every:
+            raise ValueError(f"OutputConfig.observables_every = {self.observables_every!r} is out of range: allowed "
+                             f"0 < observables_every ≤ every = {self.every!r} s (readers index observables by frame)")
+
+    @property
+    def sample_every(self) -> float:
+        """Interval between observable samples, s."""
+        return self.every if self.observables_every is None else self.observables_every
+
+
+def _paper_walls():
+    """The paper's container: inelastic walls (α = 0.9, β = −0.85) around the paper start's box."""
+    return Walls(PAPER_START_DEFAULTS["size"], alpha=0.9, beta=-0.85)
+
+
+@attrs.frozen
+class RunConfig:
+    """A complete run: seed, particles, the three strategies, run control and output."""
+
+    seed: int = attrs.field(default=1, validator=_integer_at_least(0),
+                            metadata=_doc("random seed of the initial condition"))
+    particles: ParticlesConfig = attrs.field(factory=ParticlesConfig, metadata=_doc("the spheres"))
+    collision: CollisionRule = attrs.field(factory=VelocityDependentRestitution,
+                                           metadata=_doc("particle-particle collision rule (registry name in type)"))
+    substrate: SubstrateModel = attrs.field(factory=RollingKineticFriction,
+                                            metadata=_doc("substrate model (registry name in type)"))
+    boundary: Boundary = attrs.field(factory=_paper_walls, metadata=_doc("container (registry name in type)"))
+    run: RunControl = attrs.field(factory=lambda: RunControl(until_rest=True), metadata=_doc("run control"))
+    output: OutputConfig = attrs.field(factory=OutputConfig, metadata=_doc("output"))
+
+
+#: the schema tables in the order of the reference page: (TOML table, class)
+TABLES = (("top level", RunConfig), ("[particles]", ParticlesConfig), ("[particles.initial]", InitialConfig),
+          ("[run]", RunControl), ("[output]", OutputConfig))

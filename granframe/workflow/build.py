@@ -1,0 +1,40 @@
+"""From a config to a simulation: the initial State (lattice, the paper's protocol or a file), then the Simulation."""
+
+from __future__ import annotations
+
+from ..config import ConfigError, RunConfig, load_config, parse_toml
+from ..core.state import State
+from ..initial import lattice_state, thermalize
+from ..io.h5md import load_state, read_config_text
+from ..simulation import Simulation
+
+
+def build_state(cfg: RunConfig) -> State:
+    """The initial :class:`~granframe.State` of ``cfg`` (thermalised for kind = "paper")."""
+    p, init = cfg.particles, cfg.particles.initial
+    if init.kind == "file":
+        state = load_state(init.path, frame=init.frame)
+        if state.n != p.n:
+            raise ConfigError(f"particles.n = {p.n} does not match the {state.n} spheres in {init.path!r}")
+        return state
+    start = lattice_state(p.n, size=cfg.boundary.size, radius=p.diameter / 2, rms_speed=init.rms_speed,
+                          seed=cfg.seed, mass=p.particle_mass)
+    if init.kind == "lattice":
+        return start
+    return thermalize(start, cfg.boundary, init.collisions_per_particle)
+
+
+def build_simulation(config, state: State | None = None) -> Simulation:
+    """The :class:`~granframe.Simulation` a config (path, dict or RunConfig) describes.
+
+    ``state`` replaces the config's initial state.
+    """
+    cfg = load_config(config)
+    return Simulation(build_state(cfg) if state is None else state, cfg.collision, cfg.substrate, cfg.boundary,
+                      collapse_dt=cfg.run.collapse_dt, collapse_count=cfg.run.collapse_count,
+                      stop_ratio=cfg.run.stop_ratio)
+
+
+def config_of_run(path) -> RunConfig:
+    """The :class:`~granframe.config.RunConfig` stored in a run file (an output is a valid input)."""
+    return load_config(parse_toml(read_config_text(path), str(path)))
