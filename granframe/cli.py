@@ -184,12 +184,15 @@ def animate(path: Path = typer.Argument(..., help="Run file."),
 @app.command()
 @_user_errors
 def export(path: Path = typer.Argument(..., help="Run file."),
-           out: Path = typer.Option(..., "--out", "-o", help="Extended XYZ file (.xyz) for OVITO and ASE."),
-           stride: int = typer.Option(1, "--stride", help="Use every STRIDE-th frame.")):
-    """Export the trajectory to extended XYZ with radius, velocity, spin and phase columns."""
-    from .io.export import write_extxyz
+           out: Path = typer.Option(..., "--out", "-o", help="Output file: .xyz (extended XYZ) or .gsd (HOOMD GSD)."),
+           fmt: Optional[str] = typer.Option(None, "--format", "-f",
+                                             help="xyz or gsd (default: from the suffix of OUT)."),
+           stride: int = typer.Option(1, "--stride", help="Use every STRIDE-th frame."),
+           quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.")):
+    """Export the trajectory for OVITO, ASE, HOOMD and freud: extended XYZ or GSD, SI units."""
+    from .io.export import export as export_run
 
-    typer.echo(f"wrote {write_extxyz(path, out, stride=stride)}")
+    typer.echo(f"wrote {export_run(path, out, fmt, stride=stride, quiet=quiet)}")
 
 
 @app.command()
