@@ -16,14 +16,15 @@ from granframe.io.gsd import APPLICATION
 def runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("gsd")
     periodic = C.load_config({"particles": {"n": 12, "initial": {"kind": "lattice", "rms_speed": 0.3}},
-                              "boundary": {"kind": "periodic", "size": [0.04, 0.03]},
+                              "boundary": {"type": "periodic", "size": [0.04, 0.03]},
                               "run": {"until": 0.2}, "output": {"every": 0.05, "observables_every": 0.025}})
-    walls = C.load_config({"seed": 3, "particles": {"n": 10, "initial": {"kind": "paper", "collisions_per_particle": 5}},
-                           "boundary": {"kind": "walls", "size": [0.05, 0.05]},
+    walls = C.load_config({"seed": 3,
+                           "particles": {"n": 10, "initial": {"kind": "paper", "collisions_per_particle": 5}},
+                           "boundary": {"type": "walls", "size": [0.05, 0.05]},
                            "run": {"until": 0.3}, "output": {"every": 0.1}})
     # one sphere, no friction, periodic: it crosses the box three times along a straight line
     free = C.load_config({"seed": 1, "particles": {"n": 1, "initial": {"kind": "lattice", "rms_speed": 0.3}},
-                          "substrate": {"model": "none"}, "boundary": {"kind": "periodic", "size": [0.02, 0.02]},
+                          "substrate": {"type": "none"}, "boundary": {"type": "periodic", "size": [0.02, 0.02]},
                           "run": {"until": 0.2}, "output": {"every": 0.01}})
     return {name: C.run(cfg, d / f"{name}.h5", quiet=True) for name, cfg in
             (("periodic", periodic), ("walls", walls), ("free", free))}
@@ -39,7 +40,8 @@ def test_round_trip_through_gsd_hoomd(runs, tmp_path):
         for k, frame in enumerate(traj):
             lx, ly = data["box"][k][:2]
             assert frame.configuration.dimensions == 2
-            np.testing.assert_allclose(frame.configuration.box, [lx, ly, 0, 0, 0, 0], rtol=1e-7)  # float32 in the schema
+            # the box is single precision in the schema, exact in the log
+            np.testing.assert_allclose(frame.configuration.box, [lx, ly, 0, 0, 0, 0], rtol=1e-7)
             np.testing.assert_array_equal(frame.log["granframe/box"], [lx, ly])
             assert frame.configuration.step == data["step"][k]
             p = frame.particles

@@ -17,7 +17,7 @@ from ovito.io import import_file  # noqa: E402
 @pytest.fixture(scope="module", params=["periodic", "walls"])
 def run(request, tmp_path_factory):
     cfg = C.load_config({"seed": 4, "particles": {"n": 14, "initial": {"kind": "paper", "collisions_per_particle": 5}},
-                         "boundary": {"kind": request.param, "size": [0.05, 0.04]},
+                         "boundary": {"type": request.param, "size": [0.05, 0.04]},
                          "run": {"until": 0.3}, "output": {"every": 0.1}})
     return C.run(cfg, tmp_path_factory.mktemp("ovito") / f"{request.param}.h5", quiet=True)
 

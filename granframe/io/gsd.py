@@ -3,7 +3,8 @@
 One GSD frame per exported trajectory frame, in double precision:
 
 * ``configuration``: ``dimensions`` 2, ``box`` = [Lx, Ly, 0, 0, 0, 0] m (single precision in
-  the schema; ``log/granframe/box`` holds [Lx, Ly] exactly), ``step`` = the frame's sampling index. HOOMD boxes are periodic by definition and have no boundary flags: the flags of
+  the schema; ``log/granframe/box`` holds [Lx, Ly] exactly), ``step`` = the frame's sampling
+  index. HOOMD boxes are periodic by definition and have no boundary flags: the flags of
   the run are logged (``log/granframe/periodic`` = [px, py, 0], 1 = periodic); in a walled box
   the spheres never cross the cell, so no periodic image is ever used.
 * ``particles``: ``position`` in HOOMD's centred cell [−L/2, L/2) (x − Lx/2, y − Ly/2, 0) m,
