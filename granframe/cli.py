@@ -19,6 +19,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts are shown as written: "[sweep]" is a TOML table, not markup
 )
 
 
@@ -184,12 +185,13 @@ def animate(path: Path = typer.Argument(..., help="Run file."),
 @app.command()
 @_user_errors
 def export(path: Path = typer.Argument(..., help="Run file."),
-           out: Path = typer.Option(..., "--out", "-o", help="Output file: .xyz (extended XYZ) or .gsd (HOOMD GSD)."),
+           out: Path = typer.Option(..., "--out", "-o", help="Output file: .xyz (extended XYZ), .gsd (HOOMD GSD) "
+                                            "or .h5md (H5MD in nm for MDAnalysis)."),
            fmt: Optional[str] = typer.Option(None, "--format", "-f",
-                                             help="xyz or gsd (default: from the suffix of OUT)."),
+                                             help="xyz, gsd or h5md (default: from the suffix of OUT)."),
            stride: int = typer.Option(1, "--stride", help="Use every STRIDE-th frame."),
            quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.")):
-    """Export the trajectory for OVITO, ASE, HOOMD and freud: extended XYZ or GSD, SI units."""
+    """Export the trajectory for OVITO, ASE, HOOMD, freud (extended XYZ, GSD) or MDAnalysis (H5MD in nm)."""
     from .io.export import export as export_run
 
     typer.echo(f"wrote {export_run(path, out, fmt, stride=stride, quiet=quiet)}")

@@ -105,6 +105,6 @@ def test_cli_export_gsd_and_bad_format(runs, tmp_path):
     with gsd.hoomd.open(tmp_path / "w.out") as traj:
         assert len(traj) == len(h5md.read_frames(runs["walls"])["time"])
     res = runner.invoke(app, ["export", str(runs["walls"]), "--out", str(tmp_path / "w.dat")])
-    assert res.exit_code == 1 and "give --format, one of xyz, gsd" in res.output
+    assert res.exit_code == 1 and "give --format, one of xyz, gsd, h5md" in res.output
     res = runner.invoke(app, ["export", str(runs["walls"]), "--format", "pdb", "--out", str(tmp_path / "w.pdb")])
     assert res.exit_code == 1 and "format = 'pdb' is not allowed" in res.output

@@ -1,4 +1,4 @@
-"""Export a run file to the formats other tools read: extended XYZ and GSD (SI units in both).
+"""Export a run file to the formats other tools read: extended XYZ, GSD and H5MD for MDAnalysis.
 
 * ``xyz`` — extended XYZ (one block per frame), which OVITO and ASE read. Columns: ``species``
   (S), ``pos`` (3 × m, z = 0), ``velo`` (3 × m/s), ``spin`` (3 × rad/s), ``radius`` (m), ``mass``
@@ -6,6 +6,10 @@
   ``pbc``, the frame ``Time`` (s) and the units. OVITO maps ``radius`` to the particle radius, so
   spheres show at their true size.
 * ``gsd`` — the HOOMD-blue schema (:mod:`granframe.io.gsd`), which HOOMD, OVITO and freud read.
+* ``h5md`` — H5MD with lengths in nm (:mod:`granframe.io.h5md_mdanalysis`), which MDAnalysis opens
+  as ``mda.Universe("RUN.h5md")`` with correct units (it accepts no length in metres).
+
+XYZ and GSD are in SI units.
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ from tqdm import tqdm
 
 from .h5md import read_frames, read_observables
 
-FORMATS = ("xyz", "gsd")
-_SUFFIXES = {".xyz": "xyz", ".extxyz": "xyz", ".gsd": "gsd"}
+FORMATS = ("xyz", "gsd", "h5md")
+_SUFFIXES = {".xyz": "xyz", ".extxyz": "xyz", ".gsd": "gsd", ".h5md": "h5md"}
 
 
 def frame_picks(count: int, stride: int = 1, frames=None) -> list[int]:
@@ -37,7 +41,7 @@ def frame_picks(count: int, stride: int = 1, frames=None) -> list[int]:
 
 
 def format_of(out, fmt=None) -> str:
-    """The export format: ``fmt`` if given, else from the suffix of ``out`` (.xyz, .extxyz, .gsd)."""
+    """The export format: ``fmt`` if given, else from the suffix of ``out`` (.xyz, .extxyz, .gsd, .h5md)."""
     if fmt is None:
         fmt = _SUFFIXES.get(Path(out).suffix.lower())
         if fmt is None:
@@ -53,6 +57,8 @@ def export(path, out, fmt=None, stride: int = 1, frames=None, quiet: bool = True
     A progress bar over the frames is shown unless ``quiet`` or standard error is not a terminal.
     """
     fmt = format_of(out, fmt)
+    if Path(out).resolve() == Path(path).resolve():
+        raise ValueError(f"--out {str(out)!r} is the run file itself: give another output file")
     data = read_frames(path)
     if "position" not in data:
         raise ValueError(f"{str(path)!r} holds no positions to export")
@@ -66,6 +72,10 @@ def export(path, out, fmt=None, stride: int = 1, frames=None, quiet: bool = True
             from .gsd import write_gsd
 
             return write_gsd(data, read_observables(path), out, picks, progress)
+        if fmt == "h5md":
+            from .h5md_mdanalysis import write_h5md_mdanalysis
+
+            return write_h5md_mdanalysis(data, read_observables(path), out, picks, progress)
         return _write_extxyz(data, out, picks, progress)
 
 

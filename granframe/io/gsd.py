@@ -32,8 +32,7 @@ import gsd.hoomd
 import numpy as np
 
 from .. import __version__
-from ..core import layout as L
-from ..core.state import SOLID_SPHERE
+from .frame_quantities import energies, frame_quantities, moments_of_inertia
 
 APPLICATION = f"granframe {__version__} (SI: m, s, kg)"
 
@@ -62,20 +61,12 @@ def unwrap_images(position, box, periodic, speed_bound, times) -> tuple[np.ndarr
     return images, exact
 
 
-def _energies(frames, k, inertia):
-    """(kinetic, translational, rotational) J of frame k, NaN for what the frame does not hold."""
-    m = frames["mass"]
-    tr = 0.5 * float(np.sum(m * np.sum(frames["velocity"][k] ** 2, axis=1))) if "velocity" in frames else np.nan
-    rot = 0.5 * float(np.sum(inertia * np.sum(frames["spin"][k] ** 2, axis=1))) if "spin" in frames else np.nan
-    return tr + rot, tr, rot
-
-
-def _speed_bound(frames, inertia):
+def _speed_bound(frames):
     """(T,) largest speed any sphere can reach after each frame, m/s (inf if the frame has no velocities)."""
     count = len(frames["time"])
     if "velocity" not in frames:
         return np.full(count, np.inf)
-    kinetic = np.array([_energies(frames, k, inertia)[0] for k in range(count)])
+    kinetic = np.array([energies(frames, k)[0] for k in range(count)])
     if np.isnan(kinetic).any():  # no spins stored: bound by translation only would not be safe
         return np.full(count, np.inf)
     return np.sqrt(2.0 * kinetic / float(frames["mass"].min()))
@@ -91,11 +82,11 @@ def write_gsd(frames, obs, out, picks, progress=None) -> Path:
     picks = list(picks)
     radius, mass = frames["radius"], frames["mass"]
     n = radius.shape[0]
-    inertia = SOLID_SPHERE * mass * radius**2
+    inertia = moments_of_inertia(frames)
     periodic = [b == "periodic" for b in frames["boundary"][:2]]
     sel = {key: frames[key][picks] for key in ("time", "step", "box", "position")}
     images, exact = unwrap_images(sel["position"][:, :, :2], sel["box"], periodic,
-                                  _speed_bound(frames, inertia)[picks], sel["time"])
+                                  _speed_bound(frames)[picks], sel["time"])
     out = Path(out)
     handle = gsd.fl.open(name=str(out), mode="w", application=APPLICATION, schema="hoomd", schema_version=[2, 0])
     with gsd.hoomd.HOOMDTrajectory(handle, precision="double") as traj:
@@ -124,30 +115,20 @@ def write_gsd(frames, obs, out, picks, progress=None) -> Path:
                 angmom[:, 1:] = 2.0 * inertia[:, None] * frames["spin"][k]
                 p.angmom = angmom
                 frame.log["particles/spin"] = frames["spin"][k]
-            frame.log.update(_frame_log(frames, obs, k, inertia, periodic, exact[j]))
+            frame.log.update(_frame_log(frames, obs, k, periodic, exact[j]))
             traj.append(frame)
             if progress is not None:
                 progress(j + 1)
     return out
 
 
-def _frame_log(frames, obs, k, inertia, periodic, exact) -> dict:
-    t = float(frames["time"][k])
-    log = {"granframe/time": np.array([t]), "granframe/box": np.asarray(frames["box"][k][:2], dtype=float),
+def _frame_log(frames, obs, k, periodic, exact) -> dict:
+    log = {"granframe/time": np.array([float(frames["time"][k])]),
+           "granframe/box": np.asarray(frames["box"][k][:2], dtype=float),
            "granframe/periodic": np.array([*map(int, periodic), 0], dtype=np.int64),
            "granframe/images_exact": np.array([exact], dtype=np.int64)}
-    match = np.flatnonzero(np.abs(obs["time"] - t) <= 1e-9 * max(1.0, abs(t)))
-    i = int(match[0]) if match.size else None
-    kinetic, tr, rot = _energies(frames, k, inertia)
-    for name, value in (("kinetic_energy", kinetic), ("translational_energy", tr), ("rotational_energy", rot)):
-        log[f"granframe/{name}"] = np.array([value])
+    for name, value in frame_quantities(frames, obs, k).items():
+        log[f"granframe/{name}"] = np.array([value], dtype=np.int64 if isinstance(value, int) else float)
     if "phase" in frames:
-        counts = np.bincount(frames["phase"][k].astype(np.int64), minlength=len(L.PHASE_NAMES))
         log["particles/phase"] = frames["phase"][k].astype(np.int32)
-    else:
-        counts = [obs[f"phase/{name}"][i] if i is not None else -1 for name in L.PHASE_NAMES]
-    for name, c in zip(L.PHASE_NAMES, counts):
-        log[f"granframe/n_{name}"] = np.array([int(c)], dtype=np.int64)
-    for name in L.LEDGER_NAMES:
-        log[f"granframe/ledger/{name}"] = np.array([obs[f"energy/{name}"][i] if i is not None else np.nan])
     return log
