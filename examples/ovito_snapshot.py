@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import granframe.config as C
+import granframe.workflow as W
 from granframe.io.export import export
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +57,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         run = args.run
         if run is None:
-            run = C.run(C.load_config(ROOT / "examples" / "periodic_box.toml"), Path(tmp) / "periodic.h5", quiet=True)
+            run = W.run(C.load_config(ROOT / "examples" / "periodic_box.toml"), Path(tmp) / "periodic.h5", quiet=True)
         render(export(run, Path(tmp) / "run.gsd"), args.time, args.out)
 
 

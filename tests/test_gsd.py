@@ -6,6 +6,7 @@ import pytest
 from typer.testing import CliRunner
 
 import granframe.config as C
+import granframe.workflow as W
 from granframe.cli import app
 from granframe.io import h5md
 from granframe.io.export import export
@@ -26,7 +27,7 @@ def runs(tmp_path_factory):
     free = C.load_config({"seed": 1, "particles": {"n": 1, "initial": {"kind": "lattice", "rms_speed": 0.3}},
                           "substrate": {"type": "none"}, "boundary": {"type": "periodic", "size": [0.02, 0.02]},
                           "run": {"until": 0.2}, "output": {"every": 0.01}})
-    return {name: C.run(cfg, d / f"{name}.h5", quiet=True) for name, cfg in
+    return {name: W.run(cfg, d / f"{name}.h5", quiet=True) for name, cfg in
             (("periodic", periodic), ("walls", walls), ("free", free))}
 
 

@@ -8,6 +8,7 @@ import pytest
 from MDAnalysis.lib.distances import self_distance_array
 
 import granframe.config as C
+import granframe.workflow as W
 from granframe.io import h5md
 from granframe.io.export import export
 
@@ -17,7 +18,7 @@ def run(tmp_path_factory):
     cfg = C.load_config({"seed": 5, "particles": {"n": 16, "initial": {"kind": "paper", "collisions_per_particle": 5}},
                          "boundary": {"type": "periodic", "size": [0.05, 0.04]},
                          "run": {"until": 0.3}, "output": {"every": 0.1, "observables_every": 0.05}})
-    return C.run(cfg, tmp_path_factory.mktemp("mda") / "run.h5", quiet=True)
+    return W.run(cfg, tmp_path_factory.mktemp("mda") / "run.h5", quiet=True)
 
 
 def _min_image_distances(pos, box):

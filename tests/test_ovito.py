@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import granframe.config as C
+import granframe.workflow as W
 from granframe.io import h5md
 from granframe.io.export import export
 
@@ -19,7 +20,7 @@ def run(request, tmp_path_factory):
     cfg = C.load_config({"seed": 4, "particles": {"n": 14, "initial": {"kind": "paper", "collisions_per_particle": 5}},
                          "boundary": {"type": request.param, "size": [0.05, 0.04]},
                          "run": {"until": 0.3}, "output": {"every": 0.1}})
-    return C.run(cfg, tmp_path_factory.mktemp("ovito") / f"{request.param}.h5", quiet=True)
+    return W.run(cfg, tmp_path_factory.mktemp("ovito") / f"{request.param}.h5", quiet=True)
 
 
 @pytest.mark.parametrize("suffix", [".xyz", ".gsd"])
