@@ -16,9 +16,23 @@ nav:
       - Performance of the workflow: user-guide/performance.md
       - API reference: user-guide/api-reference.md
   - Engine: engine.md
+  - Engine performance: performance.md
   - Physics: physics.md
+  - Reproduction of the paper:
+      - Report: reproduction/report.md
+      - Table I: reproduction/table1.md
+      - Table II: reproduction/table2.md
   - Tutorial:
       - Write your own collision rule: tutorial/write-your-own-collision-rule.md
+# `mkdocs build --strict` fails on any of these (tests/test_docs.py runs it): every page in the navigation,
+# no link to a missing page or anchor
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
 plugins:
   - search
   - mkdocstrings:

@@ -45,12 +45,15 @@ def random_velocities(n: int, rms_speed: float, rng: np.random.Generator) -> np.
     return vel
 
 
-def thermalize(state: State, boundary, collisions_per_particle: float = 1000.0) -> State:
+def thermalize(state: State, boundary, collisions_per_particle: float = 1000.0, progress=None,
+               progress_events: int = 100_000) -> State:
     """Elastic, frictionless evolution until each sphere has had ~``collisions_per_particle`` collisions.
 
     Uses ``ConstantRestitution(1, -1)``, ``NoSubstrate()`` and the given boundary with elastic
     walls (a periodic boundary is used as it is). Collisions per particle count each pair collision
     for both spheres and each wall collision for one. Returns the state with spins set to rolling.
+    ``progress``, if given, is called with the fraction of the collisions done (0 … 1) about every
+    ``progress_events`` events; the trajectory is the same with or without it.
     """
     from .physics.boundary import Walls
     from .physics.collision import ConstantRestitution
@@ -68,9 +71,18 @@ def thermalize(state: State, boundary, collisions_per_particle: float = 1000.0) 
     while True:
         c = sim.event_counts
         done = 2 * c["pair"] + c["wall"]
+        if progress is not None:
+            progress(min(1.0, done / target) if target > 0 else 1.0)
         if done >= target:
             break
-        sim.run(max_events=max(1000, int((target - done) // 2)))
+        left = max(1000, int((target - done) // 2))
+        while left > 0:  # the same events as one run(max_events=left), reported in parts
+            part = left if progress is None else min(left, progress_events)
+            sim.run(max_events=part)
+            left -= part
+            if progress is not None and left > 0:
+                c = sim.event_counts
+                progress(min(1.0, (2 * c["pair"] + c["wall"]) / target))
     out = sim.state
     out.set_rolling()
     return out
@@ -78,16 +90,16 @@ def thermalize(state: State, boundary, collisions_per_particle: float = 1000.0) 
 
 def paper_initial_state(n: int = 500, seed=None, size=(0.25, 0.25), diameter: float = 0.005,
                         rms_speed: float = 0.4, collisions_per_particle: float = 1000.0, periodic: bool = False,
-                        mass=None) -> State:
+                        mass=None, progress=None) -> State:
     """The paper's start: lattice, random velocities with zero net momentum, ~1000 elastic collisions
     per particle with substrate friction off, then spins set to rolling (a ω = ẑ × v).
 
     ``rms_speed`` (m/s) sets the energy; the paper does not state it fully. The default 0.4 m/s
     makes the largest speed in a 500-sphere Maxwell–Boltzmann state about 1 m/s, which matches
-    the paper's Fig. 6 (largest local velocity 0.99 m/s at t = 0).
+    the paper's Fig. 6 (largest local velocity 0.99 m/s at t = 0). ``progress``: see :func:`thermalize`.
     """
     from .physics.boundary import Periodic, Walls
 
     box = Periodic(size) if periodic else Walls(size)
     start = lattice_state(n, size=size, radius=diameter / 2, rms_speed=rms_speed, seed=seed, mass=mass)
-    return thermalize(start, box, collisions_per_particle)
+    return thermalize(start, box, collisions_per_particle, progress)

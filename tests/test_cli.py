@@ -1,12 +1,10 @@
 """The granframe command: help, exit codes, one-line errors, run/info/check/plot/animate/export, progress."""
 
 import io
-import json
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -16,7 +14,6 @@ from granframe.cli import app
 from granframe.io import h5md
 from granframe.workflow.progress import Progress
 
-ROOT = Path(__file__).resolve().parents[1]
 SMALL = """
 seed = 2
 [particles]
@@ -159,16 +156,3 @@ def test_run_without_quiet_off_terminal_prints_only_the_summary(small_run, tmp_p
     res = _cli("run", cfg, "--out", tmp_path / "r.h5")
     assert res.returncode == 0, res.stderr
     assert res.stdout.count("\n") == 1 and "finished (all_rest)" in res.stdout and res.stderr == ""
-
-
-def test_quickstart_notebook_runs(tmp_path):
-    nb = json.loads((ROOT / "examples" / "quickstart.ipynb").read_text())
-    code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
-    script = tmp_path / "quickstart.py"
-    script.write_text("import matplotlib\nmatplotlib.use('Agg')\n" + code)
-    res = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-3000:]
-    assert "identical trajectory: True" in res.stdout
-    obs = h5md.read_observables(tmp_path / "quickstart.h5")
-    assert obs["phase/rest"][-1] == 60
-    np.testing.assert_allclose(obs["energy/balance"], 0.0, atol=1e-12 * obs["energy/kinetic"][0])

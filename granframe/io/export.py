@@ -64,7 +64,8 @@ def export(path, out, fmt=None, stride: int = 1, frames=None, quiet: bool = True
         raise ValueError(f"{str(path)!r} holds no positions to export")
     picks = frame_picks(len(data["time"]), stride, frames)
     show = not quiet and sys.stderr.isatty()
-    with tqdm(total=len(picks), desc=f"export {fmt}", unit="frame", disable=not show, leave=False) as bar:
+    with tqdm(total=len(picks), desc=f"export {fmt}", unit="frame", disable=not show, leave=False,
+              file=sys.stderr) as bar:
         def progress(done):
             bar.update(done - bar.n)
 

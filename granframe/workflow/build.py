@@ -9,8 +9,9 @@ from ..io.h5md import load_state, read_config_text
 from ..simulation import Simulation
 
 
-def build_state(cfg: RunConfig) -> State:
-    """The initial :class:`~granframe.State` of ``cfg`` (thermalised for kind = "paper")."""
+def build_state(cfg: RunConfig, progress=None) -> State:
+    """The initial :class:`~granframe.State` of ``cfg`` (thermalised for kind = "paper", reporting the
+    fraction done to ``progress`` if given)."""
     p, init = cfg.particles, cfg.particles.initial
     if init.kind == "file":
         state = load_state(init.path, frame=init.frame)
@@ -21,16 +22,16 @@ def build_state(cfg: RunConfig) -> State:
                           seed=cfg.seed, mass=p.particle_mass)
     if init.kind == "lattice":
         return start
-    return thermalize(start, cfg.boundary, init.collisions_per_particle)
+    return thermalize(start, cfg.boundary, init.collisions_per_particle, progress)
 
 
-def build_simulation(config, state: State | None = None) -> Simulation:
+def build_simulation(config, state: State | None = None, progress=None) -> Simulation:
     """The :class:`~granframe.Simulation` a config (path, dict or RunConfig) describes.
 
-    ``state`` replaces the config's initial state.
+    ``state`` replaces the config's initial state; ``progress`` is handed to :func:`build_state`.
     """
     cfg = load_config(config)
-    return Simulation(build_state(cfg) if state is None else state, cfg.collision, cfg.substrate, cfg.boundary,
+    return Simulation(build_state(cfg, progress) if state is None else state, cfg.collision, cfg.substrate, cfg.boundary,
                       collapse_dt=cfg.run.collapse_dt, collapse_count=cfg.run.collapse_count,
                       stop_ratio=cfg.run.stop_ratio)
 

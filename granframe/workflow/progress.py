@@ -65,3 +65,28 @@ class Progress:
         self.close()
         return False
 
+
+class FractionBar:
+    """``with FractionBar("thermalise") as bar: work(progress=bar)``: a bar over a fraction 0 … 1.
+
+    ``bar(fraction)`` moves it; silent with ``quiet=True`` or off a terminal, like :class:`Progress`.
+    """
+
+    def __init__(self, desc: str, quiet: bool = False, stream=None):
+        stream = sys.stdout if stream is None else stream
+        enabled = not quiet and hasattr(stream, "isatty") and stream.isatty()
+        self.bar = tqdm(total=1000, file=stream, desc=desc, dynamic_ncols=True, leave=False,
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]") if enabled else None
+
+    def __call__(self, fraction: float) -> None:
+        if self.bar is not None:
+            self.bar.n = round(1000 * min(max(fraction, 0.0), 1.0))
+            self.bar.refresh()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+        return False

@@ -20,7 +20,7 @@ from ..config import load_config, parse_toml, to_dict, to_toml
 from ..core.state import State
 from ..io import checkpoint, h5md
 from .build import build_simulation
-from .progress import Progress, total_events
+from .progress import FractionBar, Progress, total_events
 
 
 class EventObserver:
@@ -94,7 +94,8 @@ class RunSession:
         if out.exists() and not (overwrite or resume):
             raise FileExistsError(f"{str(out)!r} exists: continue it with resume, or overwrite it")
         out.parent.mkdir(parents=True, exist_ok=True)
-        sim = build_simulation(cfg)
+        with FractionBar("thermalise", quiet=quiet) as bar:
+            sim = build_simulation(cfg, progress=bar)
         checkpoint.checkpoint_path(out).unlink(missing_ok=True)
         writer = h5md.H5MDWriter.create(out, sim, cfg.output.what, to_toml(cfg), to_dict(cfg))
         self = cls(cfg, out, sim, writer, quiet)
