@@ -35,8 +35,9 @@ def test_fraction_bar_shows_on_a_terminal_only():
 
 
 def test_export_bar_counts_frames_on_a_terminal(tmp_path, monkeypatch):
-    run = W.run({"particles": {"n": 6, "initial": {"kind": "lattice"}}, "boundary": {"type": "walls", "size": [0.03, 0.03]},
-                 "run": {"until": 0.2}, "output": {"every": 0.05}}, tmp_path / "r.h5", quiet=True)
+    cfg = {"particles": {"n": 6, "initial": {"kind": "lattice"}}, "boundary": {"type": "walls", "size": [0.03, 0.03]},
+           "run": {"until": 0.2}, "output": {"every": 0.05}}
+    run = W.run(cfg, tmp_path / "r.h5", quiet=True)
     err = Terminal()
     monkeypatch.setattr(E.sys, "stderr", err)
     E.export(run, tmp_path / "r.gsd", quiet=False)

@@ -31,9 +31,9 @@ def build_simulation(config, state: State | None = None, progress=None) -> Simul
     ``state`` replaces the config's initial state; ``progress`` is handed to :func:`build_state`.
     """
     cfg = load_config(config)
-    return Simulation(build_state(cfg, progress) if state is None else state, cfg.collision, cfg.substrate, cfg.boundary,
-                      collapse_dt=cfg.run.collapse_dt, collapse_count=cfg.run.collapse_count,
-                      stop_ratio=cfg.run.stop_ratio)
+    start = build_state(cfg, progress) if state is None else state
+    return Simulation(start, cfg.collision, cfg.substrate, cfg.boundary, collapse_dt=cfg.run.collapse_dt,
+                      collapse_count=cfg.run.collapse_count, stop_ratio=cfg.run.stop_ratio)
 
 
 def config_of_run(path) -> RunConfig:
