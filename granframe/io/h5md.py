@@ -100,6 +100,17 @@ def _write_parameters(group, config_text: str, parameters: dict) -> None:
     attrs_of(group, parameters)
 
 
+def write_h5md_header(f) -> h5py.Group:
+    """The ``h5md`` group of a new file: version 1.1, author (``$USER``), creator granframe and its version."""
+    h5 = f.create_group("h5md")
+    h5.attrs["version"] = np.array([1, 1])
+    h5.create_group("author").attrs["name"] = os.environ.get("USER", "granframe user")
+    creator = h5.create_group("creator")
+    creator.attrs["name"] = "granframe"
+    creator.attrs["version"] = __version__
+    return h5
+
+
 class H5MDWriter:
     """Writes a run's trajectory and observables; every sample is flushed to disk at once.
 
@@ -130,12 +141,7 @@ class H5MDWriter:
         """
         path = Path(path)
         f = h5py.File(path, "w", libver="latest")
-        h5 = f.create_group("h5md")
-        h5.attrs["version"] = np.array([1, 1])
-        h5.create_group("author").attrs["name"] = os.environ.get("USER", "granframe user")
-        creator = h5.create_group("creator")
-        creator.attrs["name"] = "granframe"
-        creator.attrs["version"] = __version__
+        h5 = write_h5md_header(f)
         units = h5.create_group("modules/units")
         units.attrs["version"] = np.array([1, 0])
         units.attrs["system"] = "SI"

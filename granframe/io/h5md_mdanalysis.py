@@ -18,14 +18,13 @@ The run file itself stays in SI; see docs/user-guide/output-format.md for openin
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from .. import __version__
 from .frame_quantities import frame_quantities
+from .h5md import write_h5md_header
 
 NM_PER_M = 1e9
 _UNITS = {"position": "nm", "velocity": "m s-1", "spin": "rad s-1", "phase": ""}
@@ -50,12 +49,7 @@ def write_h5md_mdanalysis(frames, obs, out, picks, progress=None) -> Path:
     picks = list(picks)
     out = Path(out)
     with h5py.File(out, "w") as f:
-        h5 = f.create_group("h5md")
-        h5.attrs["version"] = np.array([1, 1])
-        h5.create_group("author").attrs["name"] = os.environ.get("USER", "granframe user")
-        creator = h5.create_group("creator")
-        creator.attrs["name"] = "granframe"
-        creator.attrs["version"] = __version__
+        write_h5md_header(f)
         f.attrs["units"] = "length nm (1e-9 m), time s, velocity m s-1, spin rad s-1, mass kg, energy J"
         traj = f.create_group("particles/trajectory")
         step = traj.create_dataset("box/edges/step", data=np.asarray(frames["step"][picks], dtype=np.int64))
