@@ -3,6 +3,8 @@ end to end (figures, tables, claims, report)."""
 
 import csv
 import math
+import re
+import string
 
 import numpy as np
 import pytest
@@ -10,6 +12,9 @@ import pytest
 import granframe as gf
 from granframe.config import load_config
 from granframe.paper import appendix as A
+from granframe.paper import claims as C
+from granframe.paper import measures as M
+from granframe.paper import report as RP
 from granframe.paper import reproduce as R
 from granframe.paper import runs
 from granframe.paper.scenarios import NAMES, load_scenario, override
@@ -67,12 +72,11 @@ def test_quick_reproduction_writes_every_figure_and_table(quick):
     report = (out / "report.md").read_text()
     for name in summary["figures"]:
         assert f"({name}.png)" in report
-    for c in summary["claims"]:
-        assert c["id"] in report
     with open(out / "claims.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [r["id"] for r in rows] == [c["id"] for c in summary["claims"]]
-    assert {r["pass"] for r in rows} <= {"True", "False"}
+    assert [r["id"] for r in rows] == [c.id for c in C.CLAIMS]
+    for r in rows:
+        assert f"| {r['id']} |" in report and f"**{r['verdict']}**" in report
 
 
 def test_quick_tables(quick):
@@ -95,9 +99,53 @@ def test_quick_tables(quick):
     assert all(int(r["collisions"]) > 100 and 0 < float(r["measured_in_run"]) < 1 for r in measured)
 
 
-def test_quick_claims_that_must_hold_in_any_version(quick):
-    """Claims that follow from the model itself (not from the paper's numbers) pass even in quick mode."""
+#: the verdicts quick mode must give for the claims it can decide (2 seeds, N ≤ 1000, 200 collisions per
+#: sphere of thermalisation); each is decided by the runs, and changes of the physics can change it
+QUICK_VERDICTS = {
+    "C1": C.REPRODUCED, "C6": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.QUALITATIVE, "C16": C.REPRODUCED,
+    "T1": C.NOT_REPRODUCED, "T1b": C.NOT_REPRODUCED, "T2": C.REPRODUCED,
+    "C10b": C.NOT_DECIDED, "C10c": C.NOT_DECIDED, "C13": C.NOT_DECIDED,
+}
+
+
+def test_quick_verdicts(quick):
     _, summary = quick
-    by_id = {c["id"]: c for c in summary["claims"]}
-    for cid in ("T2", "T1a", "C9", "C14"):
-        assert by_id[cid]["pass"], by_id[cid]
+    got = {c["id"]: c["verdict"] for c in summary["claims"]}
+    assert {k: got[k] for k in QUICK_VERDICTS} == QUICK_VERDICTS
+    assert {c["id"]: c["verdict"] for c in summary["start"] + summary["checks"]} == {
+        "S1": C.PASS, "S2": C.PASS, "S3": C.PASS, "K1": C.PASS, "K2": C.PASS, "K3": C.PASS}
+
+
+def test_tolerances_and_verdicts():
+    rel = C.Tolerance(relative=0.1, seeds=2.0)
+    assert rel.allows(8.64, 9.4, 0.0) and not rel.allows(8.64, 9.6, 0.0)
+    assert rel.allows(8.64, 9.6, 0.5)  # two seed standard deviations cover it
+    assert not rel.allows(8.64, float("nan"), 0.0)
+    fac = C.Tolerance(factor=2.0, seeds=0.0)
+    assert fac.allows(0.1, 0.05, 0.0) and fac.allows(0.1, 0.2, 0.0) and not fac.allows(0.1, 0.21, 0.0)
+    claim = C.Claim("X", "-", "x = {paper} {unit}", None, "ordering", 8.64, "s", rel)
+    assert claim.text == "x = 8.64 s"
+    assert C.verdict(claim, M.Measured(8.7, 0.1, "", False)) == C.REPRODUCED
+    assert C.verdict(claim, M.Measured(3.4, 0.1, "", True)) == C.QUALITATIVE
+    assert C.verdict(claim, M.Measured(3.4, 0.1, "", False)) == C.NOT_REPRODUCED
+    statement = C.Claim("Y", "-", "s", None, "criterion")
+    assert C.verdict(statement, M.Measured(None, 0.0, "", True)) == C.REPRODUCED
+    assert C.verdict(statement, M.Measured(None, 0.0, "", False)) == C.NOT_REPRODUCED
+
+
+def test_claims_are_unique_and_decidable_in_the_full_plan():
+    ids = [c.id for c in C.CLAIMS]
+    assert len(ids) == len(set(ids))
+    assert all(c.decidable(runs.FULL) for c in C.CLAIMS)
+    assert all((c.paper is None) == (c.tolerance is None) for c in C.CLAIMS)
+
+
+def test_report_template_types_no_number():
+    """Every number of the report prose comes from a placeholder (configs or results); the template itself
+    holds none apart from the paper's figure and table numbers and formula constants."""
+    text = RP._template()
+    names = {name for _, name, _, _ in string.Formatter().parse(text) if name}
+    prose = re.sub(r"\{[^{}]*\}", "", text)
+    prose = re.sub(r"Fig(ure)?s?\. \d+|Tables? I+|2-D|⟨v²⟩/2|E/E0|E0", "", prose)
+    assert not re.search(r"\d", prose), re.findall(r".{20}\d.{20}", prose)
+    assert {"source_digest", "commit", "claims_table", "start_energy"} <= names

@@ -1,251 +1,221 @@
-"""The paper's claims, each checked by a number from the runs of the reproduction."""
+"""The paper's claims as data: what the paper says, its number and the tolerance, and the criterion.
+
+Each :class:`Claim` names the measurement (:mod:`granframe.paper.measures`) that decides it. A claim
+with a number is *reproduced* when the measured value lies within the stated tolerance of the
+paper's, *qualitative* when it does not but the claim's qualitative criterion (sign, ordering or
+shape) holds, and *not reproduced* otherwise. A claim without a number (a statement) is reproduced
+when its criterion holds. Nothing decided by the start conditions counts as a claim: such items
+(:data:`START`) and the consistency checks of the model against itself (:data:`CHECKS`) are listed
+apart. A claim needing runs the plan does not have (quick mode) is *not decided*.
+"""
 
 from __future__ import annotations
 
-import numpy as np
+import math
+from typing import Callable
 
-from ..analysis import velocity_field
-from .results import (collapse_note, completed, factor, first_cross, last, norm_energy, pooled_losses, rates,
-                      rest_vs_rms, select, slip_window, speed_distributions, stats)
-from .runs import FIG6_TIMES
+import attrs
 
-FIG6_PAPER = (0.99, 0.082, 0.02)  #: m/s, largest local velocity printed in Fig. 6
+from . import appendix as A
+from . import measures as M
+from .runs import FIG6_TIMES, SPEED_TIMES
+
+REPRODUCED, QUALITATIVE, NOT_REPRODUCED, NOT_DECIDED = "reproduced", "qualitative", "not reproduced", "not decided"
+PASS, FAIL = "pass", "fail"
 
 
-def evaluate(plan, results, rows1, rows2) -> list[dict]:
-    """Every claim of the paper as (statement, figure, measured, criterion, pass)."""
-    out = []
+@attrs.frozen
+class Tolerance:
+    """Allowed deviation from the paper's value: the largest of ``relative`` × |paper|, ``absolute`` (the
+    claim's unit) and ``seeds`` × the seed standard deviation (the paper shows one run); or, with
+    ``factor``, a ratio measured/paper within [1/factor, factor] (times read from logarithmic axes)."""
 
-    def claim(cid, statement, fig, measured, criterion, ok):
-        out.append({"id": cid, "statement": statement, "figure": fig, "measured": measured,
-                    "criterion": criterion, "pass": bool(ok)})
+    relative: float = 0.0
+    absolute: float = 0.0
+    seeds: float = 2.0
+    factor: float | None = None
+    why: str = ""
 
-    main = select(results, "walls_friction", 500)
-    nofric = select(results, "no_friction")
-    t = main[0]["times"]
-    d_final = np.array([last(r, "d_all") for r in completed(main)])
-    d_nofric = np.array([last(r, "d_all") for r in completed(nofric)])
-    dn_stats = stats(nofric, "d_all")
-    dev = float(np.nanmax(np.abs(dn_stats["mean"] - 1.0)))
-    claim("C1", "With friction and walls the spheres accumulate at walls and corners: 6 d_average/L ends well "
-          "below 1 and below the frictionless run; without friction it stays near 1.", "5, 3, 12, 13",
-          f"final 6d/L: friction {d_final.mean():.3f} ± {d_final.std():.3f}; no friction {d_nofric.mean():.3f} ± "
-          f"{d_nofric.std():.3f}; max |mean − 1| without friction {dev:.3f}"
-          + collapse_note(select(results, "walls_friction", 500, only_completed=False)),
-          "friction final < 0.8 and < no-friction final; no friction within 1 ± 0.1 at all times",
-          d_final.mean() < 0.8 and d_final.mean() < d_nofric.mean() and dev < 0.1)
+    def width(self, paper: float, spread: float) -> float:
+        return max(self.relative * abs(paper), self.absolute, self.seeds * spread)
 
-    ns = stats(main, "n_slip")["mean"]
-    k_peak = int(np.nanargmax(ns))
-    t_peak = float(t[k_peak])
-    claim("C2", "n_slip peaks near 0.06 s.", "8", f"peak of seed-mean n_slip at t = {t_peak:.3g} s "
-          f"(n_slip = {ns[k_peak]:.0f} of {main[0]['n']})", "within a factor 2 of 0.06 s",
-          factor(t_peak, 0.06) <= 2)
+    def allows(self, paper: float, value: float, spread: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        if self.factor is not None:
+            return value > 0 and max(value / paper, paper / value) <= self.factor
+        return abs(value - paper) <= self.width(paper, spread)
 
-    rate_t, rate = rates(main)
-    rate_mean = np.nanmean(rate, axis=0)
-    t_rate = float(rate_t[int(np.nanargmax(rate_mean))])
-    at_peak = float(np.interp(t_peak, rate_t, rate_mean) / np.nanmax(rate_mean))
-    claim("C3", "The maximum of −dE/dt coincides with the peak of n_slip.", "11, 8",
-          f"max of −d⟨e⟩/dt at t = {t_rate:.3g} s; n_slip peak at {t_peak:.3g} s "
-          f"(ratio {factor(t_rate, t_peak):.2f}); "
-          f"at the n_slip peak −d⟨e⟩/dt is {at_peak:.2f} of its maximum",
-          "times within a factor 1.5", factor(t_rate, t_peak) <= 1.5)
+    def describe(self, paper: float, spread: float, unit: str) -> str:
+        if self.factor is not None:
+            return f"× / ÷ {self.factor:g}"
+        parts = [f"{self.relative:.0%}" if self.relative else "", f"{self.absolute:g} {unit}".strip()
+                 if self.absolute else "", f"{self.seeds:g} σ_seeds" if self.seeds and spread > 0 else ""]
+        return f"± {self.width(paper, spread):.3g} {unit} (" + " or ".join(p for p in parts if p) + ")"
 
-    win = slip_window(main)
-    roll_frac = lambda rs, tq: float(np.mean([np.interp(tq, r["times"], r["series"]["n_roll"]) /  # noqa: E731
-                                              max(1.0, np.interp(tq, r["times"], r["series"]["n_move"])) for r in rs]))
-    early = roll_frac(main, 1e-3)
-    late_t = 1.0
-    late = roll_frac(main, late_t)
-    after = roll_frac(main, 2 * win[1]) if np.isfinite(win[1]) else float("nan")
-    claim("C4", "Almost all spheres roll up to ~1e-3 s and again after the slip-dominated window.", "8",
-          f"n_roll/n_move = {early:.3f} at 1e-3 s, {late:.3f} at {late_t:g} s ({after:.3f} at twice the end of the "
-          f"window n_slip > n_roll, which is [{win[0]:.3g}, {win[1]:.3g}] s; paper: up to 0.29 s)",
-          "≥ 0.9 at 1e-3 s and at 1 s", early >= 0.9 and late >= 0.9)
 
-    etr, erot, etot = (norm_energy(main, k) for k in ("E_tr", "E_rot", "E_tot"))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        delta = np.nanmean(np.abs(erot - etr) / etot, axis=0)
-    inside = (t >= win[0]) & (t <= win[1])
-    alive = np.nanmean(etot, axis=0) > 1e-6
-    d_in = float(np.nanmax(delta[inside])) if inside.any() else float("nan")
-    outside = ~inside & alive & (t > 0)
-    d_out = float(np.nanpercentile(delta[outside], 90)) if outside.any() else float("nan")
-    t_dmax = float(t[int(np.nanargmax(np.where(alive, delta, np.nan)))])
-    claim("C5", "Translational, rotational and total energy curves coincide except while n_slip > n_roll; the "
-          "disparity is largest near the n_slip maximum.", "10",
-          f"|E_rot/E_rot0 − E_tr/E_tr0|/(E/E0): max {d_in:.3f} inside the window, 90th percentile {d_out:.3f} "
-          "outside (while E/E0 > 1e-6); largest "
-          f"at t = {t_dmax:.3g} s (n_slip peak {t_peak:.3g} s)",
-          "inside > 2 × outside, and the largest disparity within a factor 2 of the n_slip peak",
-          d_in > 2 * d_out and factor(t_dmax, t_peak) <= 2)
+@attrs.frozen
+class Claim:
+    """One claim of the paper. ``statement`` may hold ``{paper}`` and ``{unit}``; ``criterion`` is the
+    statement's criterion, or the qualitative criterion of a number; ``needs`` — (sizes with walls,
+    periodic sizes) the plan must contain for the claim to be decided. For a table the number compared is
+    the largest deviation from the printed values (paper: 0)."""
 
-    diffs = []
-    for r in main:
-        s = r["series"]
-        ok = (s["n_slip"] >= 10) & (s["n_roll"] >= 10)
-        diffs.append(float(np.mean(s["d_slip"][ok] - s["d_roll"][ok])) if ok.any() else float("nan"))
-    diffs = np.array(diffs)
-    claim("C6", "Slipping spheres are on average closer to the walls than rolling ones.", "9",
-          f"time-averaged 6d/L(slip) − 6d/L(roll) (times with ≥ 10 of each): {np.nanmean(diffs):.3f} ± "
-          f"{np.nanstd(diffs):.3f} over seeds; negative in {int(np.sum(diffs < 0))} of {len(diffs)} seeds",
-          "mean < 0 and negative in a majority of seeds", np.nanmean(diffs) < 0 and np.sum(diffs < 0) > len(diffs) / 2)
+    id: str
+    figure: str
+    statement: str
+    measure: Callable
+    criterion: str
+    paper: float | None = None
+    unit: str = ""
+    tolerance: Tolerance | None = None
+    needs: tuple = ((), ())
+    paper_label: str = ""  #: shown instead of the number (e.g. when the number is a deviation from a table)
 
-    d_mean = stats(main, "d_all")["mean"]
-    t_on = first_cross(t, d_mean, 0.95 * d_mean[0])
-    ratios = []
-    for r in main:
-        s = r["series"]
-        ok = ((t >= t_on) & (s["n_near"] >= 5) & (main[0]["n"] - s["n_near"] >= 5) & (s["T_away"] > 0)
-              & (s["T_near"] > 0))
-        ratios.append(float(np.mean(np.log(s["T_near"][ok] / s["T_away"][ok]))) if ok.any() else float("nan"))
-    ratios = np.array(ratios)
-    claim("C7", "Once the flow to the walls sets in, T_g near the walls falls below T_g away from them.", "7",
-          f"flow onset (seed-mean 6d/L below 95 % of its start value) at {t_on:.3g} s; afterwards "
-          f"⟨ln(T_near/T_away)⟩ = {np.nanmean(ratios):.3f} ± {np.nanstd(ratios):.3f} over seeds",
-          "⟨ln(T_near/T_away)⟩ < 0 (seed mean)", np.nanmean(ratios) < 0)
+    @property
+    def text(self) -> str:
+        return self.statement.format(paper=self.paper, unit=self.unit)
 
-    dist = speed_distributions(main)
-    p0 = dist[0.0]["ks_p_seeds"]
-    late = {ts: d for ts, d in dist.items() if ts >= 0.3}
-    late_txt = "; ".join(f"t = {ts:g} s: KS p = {d['ks_p']:.2g}, "
-                         f"best AIC {min(d['fits'], key=lambda m: d['fits'][m].aic)}"
-                         for ts, d in late.items())
-    t_late = 1.18 if 1.18 in dist else max(dist)
-    claim("C8", "P(v) is Maxwell–Boltzmann at early times and later departs from it.", "19",
-          f"t = 0: KS p-values per seed {', '.join(f'{p:.2f}' for p in p0)}; {late_txt}",
-          "median KS p > 0.05 at t = 0, and pooled KS p < 0.01 at t = 1.18 s",
-          np.median(p0) > 0.05 and dist[t_late]["ks_p"] < 0.01)
+    def decidable(self, plan) -> bool:
+        walls = set(plan.sizes) | {500, plan.big}
+        periodic = set(plan.periodic_sizes) | {plan.big}
+        return set(self.needs[0]) <= walls and set(self.needs[1]) <= periodic
 
-    pooled = pooled_losses(select(results, "walls_friction", 500, only_completed=False))
-    alive = (pooled["e_after"] > 0) & pooled["binary"]
-    pair, wall = (pooled["kind"] == 0) & alive, (pooled["kind"] == 1) & alive
-    def frac(sel):  # slip loss over the energy just after the collision
-        return float(np.mean(pooled["slip_loss"][sel] / pooled["e_after"][sel]))
 
-    def tot(sel):  # collision + slip loss over the energy just before the collision
-        return float(np.mean(1 - (pooled["e_after"][sel] - pooled["slip_loss"][sel]) / pooled["e_before"][sel]))
+#: a time printed as "≈ t" or "at t" in the text: 25 % (or two seed standard deviations)
+TEXT_TIME = Tolerance(relative=0.25, why="a time the text gives as ≈ t")
+#: a number printed from one run of the paper: 10 % (or two seed standard deviations)
+PRINTED = Tolerance(relative=0.10, why="a number the paper prints for its single run")
+#: the longest arrow of a coarse-grained field is a maximum over noisy cells: 20 % (or 2 σ_seeds)
+ARROW = Tolerance(relative=0.20, why="the largest of 100 noisy cell means")
+#: "~10^k s" read from a logarithmic axis: half a decade
+LOG_AXIS = Tolerance(factor=10**0.5, seeds=0.0, why="'~10^k s' on a logarithmic axis")
+#: two times that "coincide" on a logarithmic axis: one interval of the rate grid (10 per decade)
+COINCIDE = Tolerance(factor=10**0.1, seeds=0.0, why="one interval of the rate grid")
+#: values printed to three decimals
+THREE_DECIMALS = Tolerance(absolute=0.0015, seeds=0.0, why="printed to three decimals")
+#: a mean over collisions in the paper's 200-sphere runs
+RUN_AVERAGE = Tolerance(absolute=0.02, why="a run average printed to three decimals")
 
-    led_pair = np.mean([r["ledger"]["pair_collisions"] / (2 * r["counts"]["pair"]) for r in main])
-    led_wall = np.mean([r["ledger"]["wall_collisions"] / r["counts"]["wall"] for r in main])
-    claim("C9", "Particle–wall collisions dissipate more per collision than particle–particle ones.", "Appendix",
-          f"binary impacts, slip loss / E after: wall {frac(wall):.3f}, pair {frac(pair):.3f}; "
-          "(collision + slip) / E before: wall "
-          f"{tot(wall):.3f}, pair {tot(pair):.3f}; collisional loss per sphere per collision (ledger): wall "
-          f"{led_wall:.3g} J, pair {led_pair:.3g} J ({int(wall.sum())} wall, {int(pair.sum())} pair collisions)",
-          "wall > pair for the slip fraction and for the total fraction",
-          frac(wall) > frac(pair) and tot(wall) > tot(pair))
+CLAIMS = (
+    Claim("C1", "5, 3, 12, 13", "With friction and walls the spheres accumulate at walls and corners: 6 d_average/L "
+          "ends well below 1 and below the frictionless run; without friction it stays near 1.", M.wall_accumulation,
+          "friction final 6d/L < 0.8 and < the frictionless final; frictionless within 1 ± 0.1 at all times"),
+    Claim("C2", "8, 10", "n_slip is largest at t ≈ {paper} {unit}.", M.slip_peak_time, "within a factor 2",
+          0.06, "s", TEXT_TIME),
+    Claim("C3", "11, 8", "The maximum of −dE/dt coincides with the maximum of n_slip (ratio of the two times "
+          "{paper}).", M.rate_peak_at_slip_peak, "the maximum of −dE/dt lies in the window n_slip > n_roll",
+          1.0, "", COINCIDE),
+    Claim("C4", "8, 10", "The slip-dominated window n_slip > n_roll lasts up to t = {paper} {unit}; later almost all "
+          "moving spheres roll.", M.slip_window_end, "a window n_slip > n_roll in every seed, and n_roll/n_move ≥ 0.9 "
+          "at 1 s", 0.29, "s", TEXT_TIME),
+    Claim("C5", "10", "Translational, rotational and total energy curves coincide except while n_slip > n_roll; the "
+          "disparity is largest at t ≈ {paper} {unit}.", M.energy_disparity,
+          "the disparity inside the window exceeds twice its 90th percentile outside", 0.06, "s", TEXT_TIME),
+    Claim("C6", "9", "Slipping spheres are on average closer to the walls than rolling ones.", M.slip_near_walls,
+          "time-averaged 6d/L(slip) − 6d/L(roll) < 0 in the seed mean and in a majority of seeds"),
+    Claim("C7", "7", "Once the flow to the walls sets in, T_g near the walls (within 3 d) falls below T_g away from "
+          "them.", M.temperature_near_walls, "⟨ln(T_near/T_away)⟩ < 0 after the flow onset (seed mean)"),
+    Claim("C8", "19", "P(v) is Maxwell–Boltzmann for t ≤ 0.06 s, departs from it for t ≥ 0.07 s and ends "
+          "exponential or a power law.", M.speed_distribution, f"median KS p > 0.05 at {SPEED_TIMES[1]:g} s, pooled "
+          f"KS p < 0.01 at {SPEED_TIMES[2]:g} s, best AIC at {SPEED_TIMES[-1]:g} s exponential or power law"),
+    Claim("C9", "Appendix", "Particle–wall collisions dissipate more per collision than particle–particle ones.",
+          M.wall_dissipates_more, "wall > pair for the slip fraction and for the total fraction"),
+    Claim("C10a", "3", "N = 500 with walls comes to rest at t = {paper} {unit}.", M.rest_time(500),
+          "the larger system stops sooner", 8.64, "s", PRINTED, ((1600,), ())),
+    Claim("C10b", "4", "N = 1600 with walls comes to rest at t = {paper} {unit}.", M.rest_time(1600),
+          "the larger system stops sooner", 2.79, "s", PRINTED, ((1600,), ())),
+    Claim("C10c", "17", "N = 1600 in the periodic box comes to rest at t = {paper} {unit}.", M.periodic_rest_time,
+          "later than with walls, as in the paper", 3.49, "s", PRINTED, ((1600,), (1600,))),
+    Claim("C11a", "16, 17, S2", "Periodic box: clustering appears as the system cools.",
+          M.periodic_clustering_appears, "dispersion index and mean cluster size at rest above their start values "
+          "for every N"),
+    Claim("C11b", "16, 17, S2", "Periodic box: clustering becomes more pronounced with increasing N.",
+          M.periodic_clustering_grows, "the raw dispersion index and the mean cluster size at rest both increase "
+          "monotonically with N", needs=((), (200, 500, 1000, 1600))),
+    Claim("C12", "18", "Without walls the kinetic energy and the numbers of slipping, rolling and moving spheres "
+          "barely change.", M.walls_barely_matter, "max |ΔE/E0| ≤ 0.1 and max |Δn|/N ≤ 0.1 (periodic − walls)",
+          needs=((1600,), (1600,))),
+    Claim("C13", "4, S1", "Accumulation at the walls is seen for every system size (50–1600).",
+          M.accumulation_all_sizes, "final 6d/L < 0.9 for every N", needs=((50, 100, 200, 500, 1000, 1600), ())),
+    Claim("C14a", "6", f"The longest arrow of the coarse-grained velocity field at {FIG6_TIMES[1]:g} s is "
+          "{paper} {unit}.", M.field_arrow(FIG6_TIMES[1]), "within a factor 2", 0.082, "m/s", ARROW),
+    Claim("C14b", "6", f"The longest arrow of the coarse-grained velocity field at {FIG6_TIMES[2]:g} s is "
+          "{paper} {unit}.", M.field_arrow(FIG6_TIMES[2]), "within a factor 2", 0.02, "m/s", ARROW),
+    Claim("C15", "8", "Near ~{paper} {unit} the number of rolling spheres is minimal.", M.rolling_minimum,
+          "within a decade", 0.1, "s", LOG_AXIS),
+    Claim("C16", "14, 15", "With constant restitution and no friction the spheres tend to flow to the corners and "
+          "walls, for elastic and inelastic walls.", M.constant_restitution_walls,
+          "both final 6d/L below the velocity-dependent frictionless value and below 0.9"),
+    Claim("C17", "5, 6", "The flow to the walls sets in at t ≈ {paper} {unit} (no distinct flow until then).",
+          M.flow_onset, "within a factor 3", 0.6, "s", TEXT_TIME),
+    Claim("T1", "Table I", "Table I, analytic rows: ⟨ΔE/E⟩ for normal impact and equal spins: "
+          + ", ".join(f"{v:g}" for v in A.PAPER_TABLE_I.values()) + ".", M.table1_printed, "—", 0.0, "",
+          THREE_DECIMALS, paper_label="printed values"),
+    Claim("T1b", "Table I", "Table I, '200-particle simulation' rows: "
+          + ", ".join(f"{v:g} for (α, β) = ({a:g}, {b:g})" for (a, b), v in A.PAPER_TABLE_I_SIMULATION.items())
+          + ".", M.table1_runs, "the rows ordered as printed", 0.0, "", RUN_AVERAGE, paper_label="printed values"),
+    Claim("T2", "Table II", "Table II (wall): ⟨ΔE/E⟩ for normal impact and the general case: "
+          + ", ".join(f"{v:g}" for v in A.PAPER_TABLE_II.values()) + ".", M.table2_printed, "—", 0.0, "",
+          THREE_DECIMALS, paper_label="printed values"),
+)
 
-    rest = {n: np.array([r["time"] for r in completed(select(results, "walls_friction", n))])
-            for n in (500, plan.big)}
-    e0 = np.mean([r["e0"] for r in main])
-    force = {n: [r["time"] for r in completed(select(results, "rolling_law_force", n, only_completed=False))]
-             for n in (500, plan.big)}
-    sweep = {n: rest_vs_rms(results, n) for n in (500, plan.big)}
-    sweep_txt = "; ".join(f"N = {n}: " + ", ".join(f"{v:g} m/s → {np.mean(x):.2f} s" for v, x in zip(*sweep[n]) if x)
-                          for n in sweep)
-    force_txt = ", ".join(f"N = {n}: {np.mean(x):.2f} s" for n, x in force.items() if x)
-    claim("C10", "Time to rest: 8.64 s for N = 500 and 2.79 s for N = 1600 (the larger system stops sooner).",
-          "3, 4", f"N = 500: {rest[500].mean():.2f} ± {rest[500].std():.2f} s; N = {plan.big}: "
-          f"{rest[plan.big].mean():.2f} ± {rest[plan.big].std():.2f} s; start: rms speed 0.4 m/s, E0 = {e0:.4g} J "
-          f"for N = 500 (the paper does not give E0). Other start energies (figS4): {sweep_txt}. With the rolling "
-          f"deceleration (5/7) μ_r g instead of μ_r g: {force_txt}"
-          + collapse_note(select(results, "walls_friction", 500, only_completed=False), "N = 500")
-          + collapse_note(select(results, "walls_friction", plan.big, only_completed=False), f"N = {plan.big}"),
-          f"ordering t_rest({plan.big}) < t_rest(500) as in the paper (absolute values depend on E0)",
-          plan.big > 500 and rest[plan.big].mean() < rest[500].mean())
 
-    ns_p = sorted(set(plan.periodic_sizes) | {plan.big})
-    disp, grow = [], []
-    for n in ns_p:
-        rs = completed(select(results, "periodic_friction", n))
-        disp.append(np.mean([last(r, "dispersion") for r in rs]))
-        grow.append(np.mean([last(r, "dispersion") / r["series"]["dispersion"][0] for r in rs]))
-    claim("C11", "Periodic box: clustering appears as the system cools and becomes more pronounced with "
-          "increasing N.", "16, 17, S2",
-          "dispersion index of 10 × 10 cell counts at rest: "
-          + ", ".join(f"N = {n}: {d:.2f}" for n, d in zip(ns_p, disp))
-          + "; at rest relative to the homogeneous start of the same N (whose index falls with N by excluded "
-          "volume): " + ", ".join(f"{g:.2f}" for g in grow),
-          "the growth relative to the start increases monotonically with N",
-          all(b > a for a, b in zip(grow, grow[1:])))
+@attrs.frozen
+class Check:
+    """An item listed apart from the claims: a consistency check of the model against itself, or a
+    property of the start that the start conditions settle."""
 
-    per = select(results, "periodic_friction", plan.big)
-    big = select(results, "walls_friction", plan.big)
-    e_diff = float(np.nanmax(np.abs(np.nanmean(norm_energy(per, "E_tot"), 0)
-                                    - np.nanmean(norm_energy(big, "E_tot"), 0))))
-    c_diff = max(float(np.nanmax(np.abs(stats(per, k)["mean"] - stats(big, k)["mean"]))) / plan.big
-                 for k in ("n_slip", "n_roll", "n_move"))
-    claim("C12", "Without walls the kinetic energy and the numbers of slipping, rolling and moving spheres barely "
-          "change.", "18", f"N = {plan.big}: max |ΔE/E0| = {e_diff:.3f}, max |Δn|/N = {c_diff:.3f} "
-          "(periodic − walls, "
-          "seed means)", "both ≤ 0.1", e_diff <= 0.1 and c_diff <= 0.1)
+    id: str
+    what: str
+    measure: Callable
 
-    sizes = sorted(set(plan.sizes) | {plan.big})
-    finals = {n: np.mean([last(r, "d_all") for r in completed(select(results, "walls_friction", n))])
-              for n in sizes}
-    peaks = {}
-    for n in sizes:
-        rs = select(results, "walls_friction", n)
-        m = stats(rs, "n_slip", n)["mean"]
-        peaks[n] = (float(rs[0]["times"][int(np.nanargmax(m))]), float(np.nanmax(m)))
-    claim("C13", "Accumulation at the walls is seen for all system sizes; results do not change much with size.",
-          "4, S1", "final 6d/L: " + ", ".join(f"N = {n}: {finals[n]:.2f}" for n in sizes) + "; n_slip/N peak (time): "
-          + ", ".join(f"{peaks[n][1]:.2f} ({peaks[n][0]:.2g} s)" for n in sizes),
-          "final 6d/L < 0.9 for every N", all(v < 0.9 for v in finals.values()))
 
-    s1 = (completed(main) or main)[0]
-    vloc = []
-    for ts in FIG6_TIMES:
-        s = s1["snapshots"].get(ts, s1["snapshots"]["final"])
-        f = velocity_field(s["positions"], s["velocities"], s1["size"], 10)
-        vloc.append(float(np.nanmax(np.hypot(f["vx"], f["vy"]))) if np.any(f["count"]) else 0.0)
-    vmax0 = np.mean([r["series"]["v_max"][0] for r in main])
-    claim("C14", "Largest local velocities " + ", ".join(map(str, FIG6_PAPER)) + " m/s at "
-          + ", ".join(map(str, FIG6_TIMES)) + " s (Fig. 6).", "6",
-          f"largest sphere speed at t = 0: {vmax0:.3f} m/s (seed mean); largest 10 × 10-cell mean velocity "
-          f"(seed {s1['seed']}): "
-          + ", ".join(f"{v:.3g}" for v in vloc) + " m/s",
-          "largest sphere speed at t = 0 within 20 % of 0.99 m/s (the start-energy choice); later values reported",
-          abs(vmax0 - 0.99) <= 0.2 * 0.99)
+START = (
+    Check("S1", "Fig. 6: the longest arrow at t = 0 is 0.99 m/s (the start is calibrated on it)", M.start_arrow),
+    Check("S2", "Fig. 8: almost all spheres roll up to ~1e-3 s (every sphere rolls at t = 0)", M.rolling_at_start),
+    Check("S3", "Fig. 19: P(v) is Maxwell–Boltzmann at t = 0 (the thermalised start)", M.maxwell_at_start),
+)
 
-    rs_min = stats(main, "n_roll")["mean"]
-    t_rmin = float(t[int(np.nanargmin(np.where(t < 1.0, rs_min, np.inf)))])
-    claim("C15", "Near 0.1 s the number of rolling spheres is minimal (almost all moving spheres slide).", "8",
-          f"seed-mean n_roll minimal at t = {t_rmin:.3g} s", "within a factor 3 of 0.1 s", factor(t_rmin, 0.1) <= 3)
+CHECKS = (
+    Check("K1", "Table II: closed form (A10)–(A12) = direct simulation with the engine's kernels (1e-9) = exact "
+          "fractions (1e-12)", M.table2_closed_form_is_the_simulation),
+    Check("K2", "Table I: closed form (A7)–(A9) with c = (1+β)/(1+q) = direct simulation with the engine's kernels "
+          "(1e-6)", M.table1_closed_form_is_the_simulation),
+    Check("K3", "Energy ledger: initial = kinetic + Σ channels in every run (1e-9 E0; holds by construction)",
+          M.ledger_balance),
+)
 
-    const = {name: np.array([last(r, "d_all") for r in select(results, name)])
-             for name in ("constant_elastic_walls", "constant_inelastic_walls")}
-    collapses = {name: sum(r["reason"] == "collapse" for r in select(results, name, only_completed=False))
-                 for name in const}
-    claim("C16", "With constant restitution (α_p = 0.9, β_p = −0.85) and no friction the spheres tend to flow to "
-          "the corners and walls, for elastic and inelastic walls.", "14, 15",
-          "final 6d/L: " + ", ".join(f"{k.split('_')[1]} walls {v.mean():.3f} ± {v.std():.3f} "
-                                     f"({collapses[k]} collapses)" for k, v in const.items())
-          + f"; velocity-dependent restitution {d_nofric.mean():.3f}",
-          "both below the velocity-dependent frictionless value",
-          all(v.mean() < d_nofric.mean() for v in const.values()))
 
-    ok2 = all(abs(r["closed_form"] - r["simulation"]) < 1e-9 for r in rows2)
-    exact = all(abs(r["closed_form"] - r["exact"]) < 1e-12 for r in rows2 if np.isfinite(r["exact"]))
-    printed = all(abs(round(r["closed_form"], 3) - r["paper"]) <= 0.0011 for r in rows2)
-    claim("T2", "Table II (wall): ⟨ΔE/E⟩ for normal impact and the general case.", "Table II",
-          "; ".join(f"{r['case']} ({r['alpha']:g}, {r['beta']:g}): {r['closed_form']:.4f} (paper {r['paper']})"
-                    for r in rows2),
-          "closed form = direct simulation (1e-9), = exact fractions (1e-12), = printed values to 3 decimals",
-          ok2 and exact and printed)
-    ok1 = all(abs(r["closed_form"] - r["simulation"]) < 1e-6 for r in rows1)
-    match = sum(abs(r["closed_form"] - r["paper"]) <= 0.0015 for r in rows1 if r["case"] != "200-particle simulation")
-    claim("T1a", "Table I (pairs), analytic rows: closed form (A7)–(A9) with c = (1+β)/(1+q) against the direct "
-          "simulation with the engine's kernels.", "Table I",
-          "max |closed form − simulation| = " + f"{max(abs(r['closed_form'] - r['simulation']) for r in rows1):.1e}"
-          + f"; rows matching the printed value to 3 decimals: {match} of 6",
-          "closed form = direct simulation within 1e-6 (the printed values are not expected to match: see text)", ok1)
-    meas = [r for r in rows1 if r["case"] == "200-particle simulation"]
-    claim("T1b", "Table I, '200-particle simulation' rows: 0.050 for (α, β) = (0, 1) and 0.231 for (1, −1).",
-          "Table I", "; ".join(f"({r['alpha']:g}, {r['beta']:g}): {r['measured_in_run']:.3f} ± "
-                               f"{r['measured_spread']:.3f} over {r['collisions']} pair collisions"
-                               + (f" [{r['note']}]" if r.get("note") else "") for r in meas),
-          "within 0.02 of the printed value", all(abs(r["measured_in_run"] - r["paper"]) <= 0.02 for r in meas))
-    return out
+def verdict(claim: Claim, measured: M.Measured) -> str:
+    """reproduced / qualitative / not reproduced (see the module docstring)."""
+    if claim.paper is None:
+        return REPRODUCED if measured.holds else NOT_REPRODUCED
+    if claim.tolerance.allows(claim.paper, measured.value, measured.spread):
+        return REPRODUCED
+    return QUALITATIVE if measured.holds else NOT_REPRODUCED
+
+
+def evaluate(plan, results, rows1, rows2) -> dict:
+    """{"claims": [...], "start": [...], "checks": [...]}: one row (dict) per claim and per listed item."""
+    ctx = M.Context(plan, results, rows1, rows2)
+    rows = []
+    for c in CLAIMS:
+        row = {"id": c.id, "figure": c.figure, "statement": c.text, "criterion": c.criterion,
+               "paper": c.paper_label or ("" if c.paper is None else c.paper), "unit": c.unit}
+        if not c.decidable(plan):
+            rows.append({**row, "measured": "(needs runs of the full plan)", "value": "", "spread": "",
+                         "tolerance": "", "verdict": NOT_DECIDED})
+            continue
+        m = c.measure(ctx, c)
+        tol = "—" if c.tolerance is None else c.tolerance.describe(c.paper, m.spread, c.unit)
+        rows.append({**row, "measured": m.text, "value": "" if m.value is None else m.value, "spread": m.spread,
+                     "tolerance": tol, "verdict": verdict(c, m)})
+    listed = {}
+    for key, items in (("start", START), ("checks", CHECKS)):
+        listed[key] = []
+        for item in items:
+            m = item.measure(ctx, item)
+            listed[key].append({"id": item.id, "statement": item.what, "measured": m.text,
+                                "verdict": PASS if m.holds else FAIL})
+    return {"claims": rows, **listed}

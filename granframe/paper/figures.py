@@ -15,10 +15,24 @@ from ..analysis import seed_statistics, velocity_field
 from ..analysis.speeds import MODELS
 from .results import (completed, last, norm_energy, pooled_losses, rates, rest_vs_rms, select, slip_window,
                       speed_distributions, stack, stats)
-from .runs import FIG6_TIMES
+from ..config import load_config
+from .runs import FIELD_CELLS, FIG6_TIMES
 from .scenarios import load_scenario
 
 PAPER_REST = {500: 8.64, 1600: 2.79}  #: s, the paper's times to rest (Figs 3, 4)
+
+
+def restitution_text(name) -> str:
+    """The collision and wall rules of frictionless scenario ``name``, as its config states them."""
+    cfg = load_config(load_scenario(name))
+    rule, walls = cfg.collision, cfg.boundary
+    if type(rule).__name__ == "VelocityDependentRestitution":
+        pairs = "velocity-dependent restitution"
+    else:
+        pairs = f"α_p = {rule.alpha:g}, β_p = {rule.beta:g}"
+    elastic = walls.alpha == 1.0 and walls.beta == -1.0
+    return (f"{pairs}, " + ("elastic walls" if elastic else f"walls α_w = {walls.alpha:g}, β_w = {walls.beta:g}")
+            + ", no substrate friction")
 
 
 def _plt():
@@ -104,10 +118,10 @@ def write_figures(plan, results, out: Path, log=print) -> dict:
         if s is None:
             s = s1["snapshots"]["final"]
         plot_snapshot(axs[row, 0], s["positions"], s["radius"], size, s["phase"], f"t = {s['t']:.3g} s")
-        plot_quiver(axs[row, 1], velocity_field(s["positions"], s["velocities"], size, 10), size,
+        plot_quiver(axs[row, 1], velocity_field(s["positions"], s["velocities"], size, FIELD_CELLS), size,
                     f"t = {s['t']:.3g} s")
-    save(fig, "fig06", "Positions (left) and coarse-grained velocity field on a 10 × 10 grid (right) at "
-          f"0, 1.18 and 2.56 s (seed {s1['seed']}).")
+    save(fig, "fig06", f"Positions (left) and coarse-grained velocity field on a {FIELD_CELLS} × {FIELD_CELLS} grid "
+          f"(right) at {', '.join(f'{ts:g}' for ts in FIG6_TIMES)} s (seed {s1['seed']}).")
 
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for key, lab in (("T_all", "all (N)"), ("T_near", r"within $3d$ of a wall ($N_{3d}$)"),
@@ -160,16 +174,14 @@ def write_figures(plan, results, out: Path, log=print) -> dict:
     save(fig, "fig11", "Rate of decrease of the mean kinetic energy per unit mass, ⟨e⟩ = E/(N m) (m²/s²), "
           "with n_slip (red, right axis).")
 
-    for name, fig_name, what in (("no_friction", "fig12", "no substrate friction, velocity-dependent restitution"),
-                                 ("constant_elastic_walls", "fig14", "α_p = 0.9, β_p = −0.85, elastic walls, "
-                                  "no friction"),
-                                 ("constant_inelastic_walls", "fig15", "α_p = 0.9, β_p = −0.85, inelastic walls "
-                                  "α_w = 0.9, β_w = −0.85, no friction")):
+    for name, fig_name in (("no_friction", "fig12"), ("constant_elastic_walls", "fig14"),
+                           ("constant_inelastic_walls", "fig15")):
+        what = restitution_text(name)
         r = select(results, name)[0]
         e = r["series"]["E_tot"]
         ratio = e[np.isfinite(e)][-1] / e[0]
         end = "collapse" if r["reason"] == "collapse" else "stop"
-        snap_fig(r, "final", fig_name, f"Final positions, {what} (seed 1).",
+        snap_fig(r, "final", fig_name, f"Final positions, {what} (seed {r['seed']}).",
                  "N = {n}, " + f"{end} at t = " + "{t:.4g} s" + f", E/E0 = {ratio:.2g}", phases=False)
 
     fig, axs = plt.subplots(1, 3, figsize=(14, 3.6))
@@ -255,12 +267,12 @@ def write_figures(plan, results, out: Path, log=print) -> dict:
         mm = tt > 0
         _band(axs[0], rs, "dispersion", mm, f"N = {n}")
         finals.append([last(r, "dispersion") for r in completed(rs)])
-    axs[0].set(xscale="log", xlabel="t (s)", ylabel="dispersion index (10 × 10 cells)")
+    axs[0].set(xscale="log", xlabel="t (s)", ylabel=f"dispersion index ({FIELD_CELLS} × {FIELD_CELLS} cells)")
     axs[0].legend(fontsize=8)
     axs[1].errorbar(ns, [np.mean(f) for f in finals], yerr=[np.std(f) for f in finals], fmt="o-")
     axs[1].set(xlabel="N", ylabel="dispersion index at rest")
     save(fig, "figS2_periodic_clustering", "Periodic box with friction: variance-to-mean ratio of the "
-          "sphere counts in 10 × 10 cells (1 for a random placement) vs time, and at rest vs N.")
+          f"sphere counts in {FIELD_CELLS} × {FIELD_CELLS} cells (1 for a random placement) vs time, and at rest vs N.")
 
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
     pooled = pooled_losses(select(results, "walls_friction", 500, only_completed=False))

@@ -28,6 +28,8 @@ from .tables import table_notes
 #: the packages whose sources decide every simulated number (digested into the report)
 ENGINE_PACKAGES = ("core", "physics", "engine")
 FRICTIONLESS = ("no_friction", "constant_elastic_walls", "constant_inelastic_walls")
+CLAIM_COLUMNS = ["id", "statement", "figure", "paper", "unit", "value", "spread", "tolerance", "verdict", "measured",
+                 "criterion"]
 
 
 def source_digest(root: Path | None = None) -> str:
@@ -88,12 +90,38 @@ def _wall_rule_text(boundary) -> str:
     return f"wall rule {type(rule).__name__}"
 
 
-def _claims_table(cl) -> str:
-    lines = ["| id | paper | figure | measured | criterion | result |", "|---|---|---|---|---|---|"]
-    for c in cl:
-        lines.append(f"| {c['id']} | {c['statement']} | {c['figure']} | {c['measured']} | {c['criterion']} | "
-                     f"{'**pass**' if c['pass'] else '**fail**'} |")
+def _number(v, unit="") -> str:
+    return f"{v:.3g} {unit}".strip() if isinstance(v, float) else str(v)
+
+
+def _claims_table(rows) -> str:
+    lines = ["| id | the paper says | fig. | paper | measured | tolerance | verdict |", "|---|---|---|---|---|---|---|"]
+    for c in rows:
+        measured = "" if c["value"] == "" else _number(c["value"], c["unit"])
+        if measured and c["spread"]:
+            measured = f"{c['value']:.3g} ± {c['spread']:.2g} {c['unit']}".strip()
+        lines.append(f"| {c['id']} | {c['statement']} | {c['figure']} | {_number(c['paper'], c['unit'])} | "
+                     f"{measured or '—'} | {c['tolerance'] or '—'} | **{c['verdict']}** |")
     return "\n".join(lines)
+
+
+def _claims_details(rows) -> str:
+    lines = ["| id | measured | criterion (statement) or qualitative criterion (number) |", "|---|---|---|"]
+    lines += [f"| {c['id']} | {c['measured']} | {c['criterion']} |" for c in rows]
+    return "\n".join(lines)
+
+
+def _listed_table(rows) -> str:
+    lines = ["| id | item | measured | result |", "|---|---|---|---|"]
+    lines += [f"| {c['id']} | {c['statement']} | {c['measured']} | {c['verdict']} |" for c in rows]
+    return "\n".join(lines)
+
+
+def _claims_summary(rows) -> str:
+    from .claims import NOT_DECIDED, NOT_REPRODUCED, QUALITATIVE, REPRODUCED
+
+    counts = {v: sum(c["verdict"] == v for c in rows) for v in (REPRODUCED, QUALITATIVE, NOT_REPRODUCED, NOT_DECIDED)}
+    return f"Of {len(rows)} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items() if v or k != NOT_DECIDED) + "."
 
 
 def _runs_table(results) -> str:
@@ -164,8 +192,9 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
         "wall_rule": _wall_rule_text(cfg.boundary), "collision_text": _collision_text(cfg.collision),
         "mu_r": cfg.substrate.mu_r, "mu_k": cfg.substrate.mu_k, "rolling_text": _rolling_text(cfg.substrate),
         "stop_ratio": frictionless.run.stop_ratio, "t_stop": t_stop, "extrapolation": extrapolation,
-        "claims_table": _claims_table(cl),
-        "claims_summary": f"{sum(c['pass'] for c in cl)} of {len(cl)} claims pass.",
+        "claims_table": _claims_table(cl["claims"]), "claims_details": _claims_details(cl["claims"]),
+        "claims_summary": _claims_summary(cl["claims"]), "start_table": _listed_table(cl["start"]),
+        "checks_table": _listed_table(cl["checks"]),
         "runs_table": _runs_table(results), "figures": _figures(figs),
         "table1": (out / "table1.md").read_text().rstrip(), "table2": (out / "table2.md").read_text().rstrip(),
         "table_notes": table_notes(rows1, rows2), "timings_table": _timings_table(timings, wall),
@@ -173,11 +202,15 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
 
 
 def write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path) -> None:
-    """Write report.md (the filled template) and claims.csv into ``out``."""
+    """Write report.md (the filled template), claims.csv and checks.csv into ``out``."""
     text = string.Formatter().vformat(_template(), (), values(plan, quick, results, rows1, rows2, figs, cl,
                                                                timings, wall, out))
     (out / "report.md").write_text(text)
     with open(out / "claims.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=["id", "statement", "figure", "measured", "criterion", "pass"])
+        w = csv.DictWriter(fh, fieldnames=CLAIM_COLUMNS, extrasaction="ignore")
         w.writeheader()
-        w.writerows(cl)
+        w.writerows(cl["claims"])
+    with open(out / "checks.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["id", "statement", "measured", "verdict"])
+        w.writeheader()
+        w.writerows(cl["start"] + cl["checks"])

@@ -1,10 +1,10 @@
 """``granframe reproduce``: every figure, both tables and each claim of the paper, checked by a number.
 
 ``main(out, quick=False)`` runs the scenarios of :mod:`granframe.paper.scenarios` for several seeds
-(and system sizes), writes the figures (PNG), Tables I and II (Markdown and CSV), ``claims.csv`` and
-``report.md`` into ``out``, and prints how long each part took. ``quick=True`` runs a reduced
-version (2 seeds, smaller systems, shorter thermalisation) for CI. Also ``python -m
-granframe.paper.reproduce --out DIR [--quick]``. All quantities are SI (m, s, kg, J).
+(and system sizes), writes the figures (PNG), Tables I and II (Markdown and CSV), ``claims.csv`` (the
+verdicts), ``checks.csv`` and ``report.md`` into ``out``, and prints how long each part took.
+``quick=True`` runs a reduced version (2 seeds, smaller systems, shorter thermalisation) for CI. Also
+``python -m granframe.paper.reproduce --out DIR [--quick]``. All quantities are SI (m, s, kg, J).
 """
 
 from __future__ import annotations
@@ -39,10 +39,12 @@ def main(out, quick: bool = False, processes: int | None = None, log=print) -> d
         cl = evaluate(plan, results, rows1, rows2)
     wall = time.perf_counter() - w0
     write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out)
-    for c in cl:
-        log(f"[reproduce] {c['id']}: {'pass' if c['pass'] else 'FAIL'} — {c['measured']}")
+    for c in cl["claims"]:
+        log(f"[reproduce] {c['id']}: {c['verdict']} — {c['measured']}")
+    for c in cl["start"] + cl["checks"]:
+        log(f"[reproduce] {c['id']}: {c['verdict']} — {c['measured']}")
     log(f"[reproduce] done in {wall:.1f} s wall; report: {out / 'report.md'}")
-    return {"claims": cl, "table1": rows1, "table2": rows2, "figures": figs, "timings": timings, "wall": wall}
+    return {**cl, "table1": rows1, "table2": rows2, "figures": figs, "timings": timings, "wall": wall}
 
 
 if __name__ == "__main__":

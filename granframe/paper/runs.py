@@ -26,6 +26,7 @@ from .scenarios import NAMES, load_scenario, override
 
 FIG6_TIMES = (0.0, 1.18, 2.56)  #: s, the times of the paper's Fig. 6
 SPEED_TIMES = (0.0, 0.06, 0.3, 1.18, 2.269)  #: s, P(v) evaluation times (Fig. 19 uses 0 and 2.269 s)
+FIELD_CELLS = 10  #: cells per side of the coarse-grained velocity field (Fig. 6) and of the dispersion index
 
 
 @attrs.frozen
@@ -88,7 +89,8 @@ def _run(task):
     cfg, state = load_config(task["cfg"]), task["state"]
     sim = Simulation.from_config(cfg, state)
     size = tuple(cfg.boundary.size)
-    rec = Recorder(size, cfg.particles.diameter, snapshot_times=task["snapshots"])
+    rec = Recorder(size, cfg.particles.diameter, snapshot_times=task["snapshots"], field_bins=FIELD_CELLS,
+                   dispersion_cells=FIELD_CELLS)
     times = task["times"]
     sim.add_observer(rec, times=times)
     until, until_rest = cfg.run.until, cfg.run.until_rest

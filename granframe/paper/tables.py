@@ -15,6 +15,12 @@ import numpy as np
 from . import appendix as A
 from .results import select
 
+#: Table II entries with a closed fraction (physics notes): (case, α, β) -> value, and how it is written
+EXACT_TABLE_II = {("normal", 0.0, 0.0): 5 / 7, ("normal", 1.0, -1.0): 40 / 49, ("normal", 1.0, 1.0): 7840 / 90209,
+                  ("general", 1.0, -1.0): 20 / 49}
+EXACT_NAMES = {("normal", 0.0, 0.0): "5/7", ("normal", 1.0, -1.0): "40/49", ("normal", 1.0, 1.0): "7840/90209",
+               ("general", 1.0, -1.0): "20/49"}
+
 
 def write_tables(plan, results, out: Path, log=print):
     """Tables I and II: paper value, closed form, direct simulation, measured in a run (md + csv)."""
@@ -55,10 +61,8 @@ def write_tables(plan, results, out: Path, log=print):
         rows2.append({"case": case, "alpha": al, "beta": be, "paper": paper,
                       "closed_form": A.slip_loss_average("wall", case, al, be),
                       "simulation": A.slip_loss_average("wall", case, al, be, method="simulation", nodes=plan.nodes)})
-    exact2 = {("normal", 0.0, 0.0): 5 / 7, ("normal", 1.0, -1.0): 40 / 49, ("normal", 1.0, 1.0): 7840 / 90209,
-              ("general", 1.0, -1.0): 20 / 49}
     for r in rows2:
-        r["exact"] = exact2.get((r["case"], r["alpha"], r["beta"]), float("nan"))
+        r["exact"] = EXACT_TABLE_II.get((r["case"], r["alpha"], r["beta"]), float("nan"))
     write_table(out / "table1", rows1, ["case", "alpha", "beta", "paper", "closed_form", "closed_form_printed_c",
                                          "simulation", "measured_in_run", "measured_spread", "collisions", "note"])
     write_table(out / "table2", rows2, ["case", "alpha", "beta", "paper", "exact", "closed_form", "simulation"])
@@ -87,14 +91,17 @@ def write_table(stem: Path, rows, cols):
                      + " |\n")
 
 
+QUADRATURE_POINTS = (2, 40)  #: range of quadrature points tried by the Table I search
+
+
 def _quadrature_search():
     """Could a coarse quadrature in γ explain the printed normal-impact rows of Table I? Tries left, right,
-    midpoint and trapezoid rules with 2–40 points, with the model's and the printed c. Returns the best
-    (max deviation from the three printed rows, rule, points, c variant)."""
+    midpoint and trapezoid rules with QUADRATURE_POINTS points, with the model's and the printed c. Returns
+    the best (max deviation from the three printed rows, rule, points, c variant)."""
     printed = [A.PAPER_TABLE_I[("normal", al, be)] for al, be in ((0.0, 0.0), (1.0, -1.0), (1.0, 1.0))]
     best = (np.inf, "", 0, "")
     for printed_c in (False, True):
-        for n in range(2, 41):
+        for n in range(QUADRATURE_POINTS[0], QUADRATURE_POINTS[1] + 1):
             k = np.arange(n)
             h = (np.pi / 2) / n
             rules = {"left": (np.pi / 2 + k * h, np.ones(n)), "right": (np.pi / 2 + (k + 1) * h, np.ones(n)),
@@ -109,34 +116,55 @@ def _quadrature_search():
     return best
 
 
+def _table2_note(rows2) -> str:
+    """What the computed Table II rows show (closed form, direct simulation, exact fractions, print)."""
+    sim = max(abs(r["closed_form"] - r["simulation"]) for r in rows2)
+    exact = max(abs(r["closed_form"] - r["exact"]) for r in rows2 if np.isfinite(r["exact"]))
+    printed = max(abs(round(r["closed_form"], 3) - r["paper"]) for r in rows2)
+    fractions = ", ".join(EXACT_NAMES[k] for k in EXACT_NAMES)
+    agree = sim < 1e-9 and exact < 1e-12 and printed < 1e-9
+    head = ("**Table II is reproduced**: the printed values are the model's own result"
+            if agree else "**Table II is not reproduced in every row**")
+    return (f"- {head} ((A10)–(A12); 14/49 is an unreduced 2/7). Normal impact is the head-on rolling sphere, the "
+            "general case the uniform average over the angle θ between the velocity and the wall. Largest "
+            f"differences: closed form − direct simulation with the engine's `wall_impulse` and kinetic-friction "
+            f"kernels {sim:.1e}; closed form − exact fractions ({fractions}) {exact:.1e}; closed form rounded to "
+            f"three decimals − printed {printed:.1e}.")
+
+
 def table_notes(rows1, rows2) -> str:
+    """The notes under the tables: what the computed rows show, with every number computed here."""
     pn = {(r["case"], r["alpha"], r["beta"]): r for r in rows1}
     r_n = pn[("normal", 1.0, -1.0)]
+    printed_n = A.PAPER_TABLE_I[("normal", 1.0, -1.0)]
+    printed_s = A.PAPER_TABLE_I[("equal_spin", 1.0, -1.0)]
     best = _quadrature_search()
+    cf_sim = max(abs(r["closed_form"] - r["simulation"]) for r in rows1)
+    cf_printed_c = max(abs(r["closed_form_printed_c"] - r["simulation"]) for r in rows1)
+    g = np.pi / 2 + np.arange(5) * (np.pi / 2) / 5  # a 5-point left Riemann sum over γ ∈ (π/2, π]
+    left5 = float(np.mean(np.cos(g) ** 2))
+    lo, hi = QUADRATURE_POINTS
     return "\n".join([
         "### What can and cannot be matched",
         "",
-        "- **Table II is reproduced exactly**: (A10)–(A12) are the model's own result (14/49 is an unreduced 2/7); "
-        "normal impact is the head-on rolling sphere, the general case the uniform average over the angle θ "
-        "between the velocity and the wall. The closed forms, the direct simulation with the engine's "
-        "`wall_impulse` and kinetic-friction kernels, the exact fractions (5/7, 40/49, 7840/90209, 20/49) and "
-        "the printed three-decimal values all agree.",
-        "- **(A7)–(A9) describe the model only with c = (1 + β)/(1 + q)**; with the printed c = (1 + β)/(2(1 + q)) "
-        "the closed form no longer equals the simulated slip loss (column `closed_form_printed_c`). With the "
-        "corrected c the closed form and the direct simulation with `pair_impulse` agree to round-off at every "
-        "node. The formula holds for rolling pairs with (v_i + v_j)·t̂ = 0 and only where cos²γ + (b/2a)² ≤ 1; "
-        "we average uniformly over that physical domain (its area is 1 in (b/2a, γ)).",
+        _table2_note(rows2),
+        "- **(A7)–(A9) describe the model only with c = (1 + β)/(1 + q)**: with the printed c = (1 + β)/(2(1 + q)) "
+        f"the closed form differs from the simulated slip loss by up to {cf_printed_c:.3f} (column "
+        "`closed_form_printed_c`); with the corrected c the closed form and the direct simulation with "
+        f"`pair_impulse` differ by at most {cf_sim:.1e}. The formula holds for rolling pairs with (v_i + v_j)·t̂ = 0 "
+        "and only where cos²γ + (b/2a)² ≤ 1; we average uniformly over that physical domain (its area is 1 in "
+        "(b/2a, γ)).",
         f"- **The printed Table I cannot follow from these formulas with one averaging.** For α = 1, β = −1 the "
         f"ratio is (40/49) cos²γ for every b, so any uniform average over γ gives 20/49 = {r_n['closed_form']:.4f} "
-        "for normal impact (printed 0.326) and the average over the physical (b, γ) domain gives 40/147 = "
-        f"{A.slip_loss_average('pair', 'general', 1.0, -1.0):.4f}; the printed "
-        f"pair 0.326 and 0.270 would need ⟨cos²γ⟩ = {0.326 * 49 / 40:.3f} and {0.270 * 49 / 40:.3f}. A coarse "
-        "quadrature in γ could shift the average (a 5-point left Riemann sum gives ⟨cos²γ⟩ = 0.4 exactly), but "
-        "no left, right, midpoint or trapezoid rule with 2–40 points, with either c, reproduces the three "
-        f"printed normal-impact rows together: the best ({best[1]}, {best[2]} points, {best[3]}) still "
-        f"misses one by {best[0]:.3f}. So we adopt none, and report the model's values beside the printed ones.",
+        f"for normal impact (printed {printed_n:g}) and the average over the physical (b, γ) domain gives 40/147 = "
+        f"{A.slip_loss_average('pair', 'general', 1.0, -1.0):.4f}; the printed pair {printed_n:g} and {printed_s:g} "
+        f"would need ⟨cos²γ⟩ = {printed_n * 49 / 40:.3f} and {printed_s * 49 / 40:.3f}. A coarse quadrature in γ "
+        f"could shift the average (a 5-point left Riemann sum gives ⟨cos²γ⟩ = {left5:.3f}), but no left, right, "
+        f"midpoint or trapezoid rule with {lo}–{hi} points, with either c, reproduces the three printed "
+        f"normal-impact rows together: the best ({best[1]}, {best[2]} points, {best[3]}) still misses one by "
+        f"{best[0]:.3f}. So we adopt none, and report the model's values beside the printed ones.",
         "- The equal-spin case adds the rolling energy of the equal normal spin component to the post-collision "
-        "energy (the slip does not change it); the printed equal-spin rows are not reproduced either.",
+        "energy (the slip does not change it).",
         "- **'200-particle simulation' rows**: measured in runs of 200 spheres with constant restitution for pairs "
         "and walls (substrate friction on): the mean over the isolated binary pair impacts of (slip loss if the "
         "slip runs to completion) / (energy of the pair just after the collision), first per seed, then mean ± "

@@ -1,0 +1,437 @@
+"""What each claim measures in the runs of the reproduction: one function per claim, returning a
+:class:`Measured` (the number compared with the paper's, its spread over seeds, a description with
+the numbers, and whether the claim's criterion holds).
+
+Every function takes a :class:`Context` (plan, run results and the rows of Tables I and II). Per-seed
+quantities are averaged over seeds (spread: standard deviation over seeds); the paper shows single
+runs. Times in s, speeds in m/s, energies in J.
+"""
+
+from __future__ import annotations
+
+import attrs
+import numpy as np
+
+from ..analysis import velocity_field
+from ..analysis.structure import mean_cluster_size
+from .results import (collapse_note, completed, factor, first_cross, last, norm_energy, pooled_losses, rates,
+                      rest_vs_rms, select, slip_window, speed_distributions, stats)
+from .runs import FIELD_CELLS, FIG6_TIMES, SPEED_TIMES
+
+#: clusters: spheres whose centres are at most (1 + CLUSTER_DELTA) contact distances apart are bonded
+CLUSTER_DELTA = 0.1
+
+
+@attrs.frozen
+class Context:
+    """Everything a measurement reads: the plan, the run results and the rows of Tables I and II. A
+    measurement is called as ``measure(context, claim)`` and may read the claim's paper value."""
+
+    plan: object
+    results: list
+    rows1: list
+    rows2: list
+
+
+@attrs.frozen
+class Measured:
+    """value — the number compared with the paper's (None for a statement); spread — its standard
+    deviation over seeds; text — what was measured; holds — the claim's criterion (for a statement) or
+    its qualitative criterion (sign, ordering or shape, for a number)."""
+
+    value: float | None
+    spread: float
+    text: str
+    holds: bool
+
+
+def _seed_stats(values):
+    v = np.asarray([x for x in values if np.isfinite(x)], dtype=float)
+    return (float(v.mean()), float(v.std())) if v.size else (float("nan"), float("nan"))
+
+
+def _main(ctx):
+    return select(ctx.results, "walls_friction", 500)
+
+
+def _peak_times(rs, key):
+    return [float(r["times"][int(np.nanargmax(r["series"][key]))]) for r in rs]
+
+
+# ----------------------------------------------------------------------------- spatial
+
+
+def wall_accumulation(ctx, claim) -> Measured:
+    main = _main(ctx)
+    nofric = select(ctx.results, "no_friction")
+    d_final = np.array([last(r, "d_all") for r in completed(main)])
+    d_nofric = np.array([last(r, "d_all") for r in completed(nofric)])
+    dev = float(np.nanmax(np.abs(stats(nofric, "d_all")["mean"] - 1.0)))
+    text = (f"final 6d/L: friction {d_final.mean():.3f} ± {d_final.std():.3f}; no friction {d_nofric.mean():.3f} ± "
+            f"{d_nofric.std():.3f}; max |mean − 1| without friction {dev:.3f}"
+            + collapse_note(select(ctx.results, "walls_friction", 500, only_completed=False)))
+    return Measured(None, 0.0, text, bool(d_final.mean() < 0.8 and d_final.mean() < d_nofric.mean() and dev < 0.1))
+
+
+def accumulation_all_sizes(ctx, claim) -> Measured:
+    sizes = sorted(set(ctx.plan.sizes) | {ctx.plan.big})
+    finals = {n: np.mean([last(r, "d_all") for r in completed(select(ctx.results, "walls_friction", n))])
+              for n in sizes}
+    peaks = {}
+    for n in sizes:
+        rs = select(ctx.results, "walls_friction", n)
+        m = stats(rs, "n_slip", n)["mean"]
+        peaks[n] = (float(rs[0]["times"][int(np.nanargmax(m))]), float(np.nanmax(m)))
+    text = ("final 6d/L: " + ", ".join(f"N = {n}: {finals[n]:.2f}" for n in sizes) + "; n_slip/N peak (time): "
+            + ", ".join(f"{peaks[n][1]:.2f} ({peaks[n][0]:.2g} s)" for n in sizes))
+    return Measured(None, 0.0, text, all(v < 0.9 for v in finals.values()))
+
+
+def flow_onset(ctx, claim) -> Measured:
+    """First time the seed-mean 6 d_average/L falls 5 % below its start value."""
+    main = _main(ctx)
+    t = main[0]["times"]
+    d = stats(main, "d_all")["mean"]
+    onsets = [first_cross(t, r["series"]["d_all"], 0.95 * r["series"]["d_all"][0]) for r in completed(main)]
+    mean, std = _seed_stats(onsets)
+    t_on = first_cross(t, d, 0.95 * d[0])
+    text = (f"6d/L first 5 % below its start value at {mean:.3g} ± {std:.2g} s (per seed; seed mean curve: "
+            f"{t_on:.3g} s)")
+    return Measured(mean, std, text, bool(np.isfinite(mean) and factor(mean, claim.paper) <= 3))
+
+
+def slip_near_walls(ctx, claim) -> Measured:
+    diffs = []
+    for r in _main(ctx):
+        s = r["series"]
+        ok = (s["n_slip"] >= 10) & (s["n_roll"] >= 10)
+        diffs.append(float(np.mean(s["d_slip"][ok] - s["d_roll"][ok])) if ok.any() else float("nan"))
+    diffs = np.array(diffs)
+    text = (f"time-averaged 6d/L(slip) − 6d/L(roll) (times with ≥ 10 of each): {np.nanmean(diffs):.3f} ± "
+            f"{np.nanstd(diffs):.3f} over seeds; negative in {int(np.sum(diffs < 0))} of {len(diffs)} seeds")
+    return Measured(None, 0.0, text, bool(np.nanmean(diffs) < 0 and np.sum(diffs < 0) > len(diffs) / 2))
+
+
+def constant_restitution_walls(ctx, claim) -> Measured:
+    d_nofric = np.mean([last(r, "d_all") for r in completed(select(ctx.results, "no_friction"))])
+    const = {name: np.array([last(r, "d_all") for r in select(ctx.results, name)])
+             for name in ("constant_elastic_walls", "constant_inelastic_walls")}
+    collapses = {name: sum(r["reason"] == "collapse" for r in select(ctx.results, name, only_completed=False))
+                 for name in const}
+    text = ("final 6d/L: " + ", ".join(f"{k.split('_')[1]} walls {v.mean():.3f} ± {v.std():.3f} "
+                                       f"({collapses[k]} collapses)" for k, v in const.items())
+            + f"; velocity-dependent restitution {d_nofric:.3f}")
+    return Measured(None, 0.0, text, all(v.mean() < min(d_nofric, 0.9) for v in const.values()))
+
+
+def _periodic_sizes(ctx):
+    return sorted(set(ctx.plan.periodic_sizes) | {ctx.plan.big})
+
+
+def _periodic_structure(ctx):
+    """{N: (dispersion at start, at rest, mean cluster size at start, at rest)} seed means, periodic box."""
+    out = {}
+    for n in _periodic_sizes(ctx):
+        rs = completed(select(ctx.results, "periodic_friction", n))
+        rows = []
+        for r in rs:
+            s0, s1 = r["snapshots"][0.0], r["snapshots"]["final"]
+            rows.append((r["series"]["dispersion"][0], last(r, "dispersion"),
+                         mean_cluster_size(s0["positions"], s0["radius"], r["size"], True, CLUSTER_DELTA),
+                         mean_cluster_size(s1["positions"], s1["radius"], r["size"], True, CLUSTER_DELTA)))
+        out[n] = tuple(np.mean(rows, axis=0))
+    return out
+
+
+def _structure_text(st) -> str:
+    return (f"dispersion index of {FIELD_CELLS} × {FIELD_CELLS} cell counts, start → rest: "
+            + ", ".join(f"N = {n}: {a:.2f} → {b:.2f}" for n, (a, b, _, _) in st.items())
+            + f"; weight-average cluster size (bonds within {1 + CLUSTER_DELTA:g} contact distances), start → rest: "
+            + ", ".join(f"N = {n}: {c:.2f} → {d:.2f}" for n, (_, _, c, d) in st.items()))
+
+
+def periodic_clustering_appears(ctx, claim) -> Measured:
+    st = _periodic_structure(ctx)
+    return Measured(None, 0.0, _structure_text(st), all(b > a and d > c for a, b, c, d in st.values()))
+
+
+def periodic_clustering_grows(ctx, claim) -> Measured:
+    st = _periodic_structure(ctx)
+    rest_disp = [v[1] for v in st.values()]
+    rest_size = [v[3] for v in st.values()]
+    growth = [v[1] / v[0] for v in st.values()]
+    text = (_structure_text(st) + "; dispersion at rest relative to the start: "
+            + ", ".join(f"{g:.2f}" for g in growth))
+    increasing = all(b > a for a, b in zip(rest_disp, rest_disp[1:])) and all(
+        b > a for a, b in zip(rest_size, rest_size[1:]))
+    return Measured(None, 0.0, text, bool(increasing))
+
+
+# ----------------------------------------------------------------------------- phases and energy
+
+
+def slip_peak_time(ctx, claim) -> Measured:
+    main = _main(ctx)
+    mean, std = _seed_stats(_peak_times(main, "n_slip"))
+    ns = stats(main, "n_slip")["mean"]
+    text = (f"peak of n_slip at {mean:.3g} ± {std:.2g} s (per seed); of the seed mean at "
+            f"{float(main[0]['times'][int(np.nanargmax(ns))]):.3g} s (n_slip = {np.nanmax(ns):.0f} of {main[0]['n']})")
+    return Measured(mean, std, text, bool(factor(mean, claim.paper) <= 2))
+
+
+def rate_peak_at_slip_peak(ctx, claim) -> Measured:
+    main = _main(ctx)
+    t = main[0]["times"]
+    ns = stats(main, "n_slip")["mean"]
+    t_peak = float(t[int(np.nanargmax(ns))])
+    rate_t, rate = rates(main)
+    rate_mean = np.nanmean(rate, axis=0)
+    t_rate = float(rate_t[int(np.nanargmax(rate_mean))])
+    win = slip_window(main)
+    ratio = t_rate / t_peak
+    text = (f"max of the seed-mean −d⟨e⟩/dt at t = {t_rate:.3g} s, of the seed-mean n_slip at {t_peak:.3g} s "
+            f"(ratio {ratio:.2f}); window n_slip > n_roll [{win[0]:.3g}, {win[1]:.3g}] s")
+    return Measured(ratio, 0.0, text, bool(win[0] <= t_rate <= win[1]))
+
+
+def slip_window_end(ctx, claim) -> Measured:
+    main = _main(ctx)
+    ends, exists = [], True
+    for r in main:
+        k = np.flatnonzero(r["series"]["n_slip"] > r["series"]["n_roll"])
+        exists &= k.size > 0
+        ends.append(float(r["times"][k[-1]]) if k.size else float("nan"))
+    mean, std = _seed_stats(ends)
+    late = float(np.mean([np.interp(1.0, r["times"], r["series"]["n_roll"])
+                          / max(1.0, np.interp(1.0, r["times"], r["series"]["n_move"])) for r in main]))
+    win = slip_window(main)
+    text = (f"last time with n_slip > n_roll: {mean:.3g} ± {std:.2g} s (per seed; seed-mean window "
+            f"[{win[0]:.3g}, {win[1]:.3g}] s); n_roll/n_move at 1 s: {late:.3f}")
+    return Measured(mean, std, text, bool(exists and late >= 0.9))
+
+
+def rolling_minimum(ctx, claim) -> Measured:
+    main = _main(ctx)
+    t = main[0]["times"]
+    mins = [float(t[int(np.nanargmin(np.where(t < 1.0, r["series"]["n_roll"], np.inf)))]) for r in main]
+    mean, std = _seed_stats(mins)
+    return Measured(mean, std, f"n_roll minimal (before 1 s) at {mean:.3g} ± {std:.2g} s (per seed)",
+                    bool(factor(mean, claim.paper) <= 10))
+
+
+def energy_disparity(ctx, claim) -> Measured:
+    main = _main(ctx)
+    t = main[0]["times"]
+    win = slip_window(main)
+    etr, erot, etot = (norm_energy(main, k) for k in ("E_tr", "E_rot", "E_tot"))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        delta = np.nanmean(np.abs(erot - etr) / etot, axis=0)
+    inside = (t >= win[0]) & (t <= win[1])
+    alive = np.nanmean(etot, axis=0) > 1e-6
+    d_in = float(np.nanmax(delta[inside])) if inside.any() else float("nan")
+    outside = ~inside & alive & (t > 0)
+    d_out = float(np.nanpercentile(delta[outside], 90)) if outside.any() else float("nan")
+    t_dmax = float(t[int(np.nanargmax(np.where(alive, delta, np.nan)))])
+    text = (f"|E_rot/E_rot0 − E_tr/E_tr0|/(E/E0) of the seed means: largest at t = {t_dmax:.3g} s; max {d_in:.3f} "
+            f"inside the window n_slip > n_roll, 90th percentile {d_out:.3f} outside (while E/E0 > 1e-6)")
+    return Measured(t_dmax, 0.0, text, bool(d_in > 2 * d_out))
+
+
+def temperature_near_walls(ctx, claim) -> Measured:
+    main = _main(ctx)
+    t = main[0]["times"]
+    d_mean = stats(main, "d_all")["mean"]
+    t_on = first_cross(t, d_mean, 0.95 * d_mean[0])
+    ratios = []
+    for r in main:
+        s = r["series"]
+        ok = ((t >= t_on) & (s["n_near"] >= 5) & (main[0]["n"] - s["n_near"] >= 5) & (s["T_away"] > 0)
+              & (s["T_near"] > 0))
+        ratios.append(float(np.mean(np.log(s["T_near"][ok] / s["T_away"][ok]))) if ok.any() else float("nan"))
+    ratios = np.array(ratios)
+    text = (f"after the flow onset ({t_on:.3g} s) ⟨ln(T_near/T_away)⟩ = {np.nanmean(ratios):.3f} ± "
+            f"{np.nanstd(ratios):.3f} over seeds")
+    return Measured(None, 0.0, text, bool(np.nanmean(ratios) < 0))
+
+
+def speed_distribution(ctx, claim) -> Measured:
+    """P(v): Maxwell–Boltzmann at the paper's last MB time, departed from it at the next sampled time, and
+    exponential or power law at the last one (SPEED_TIMES)."""
+    dist = speed_distributions(_main(ctx))
+    t_early, t_mid, t_late = SPEED_TIMES[1], SPEED_TIMES[2], SPEED_TIMES[-1]
+    early, mid, late = dist.get(t_early), dist.get(t_mid), dist.get(t_late)
+    best = min(late["fits"], key=lambda m: late["fits"][m].aic) if late else "—"
+    best_mid = min(mid["fits"], key=lambda m: mid["fits"][m].aic) if mid else "—"
+    p_early = float(np.median(early["ks_p_seeds"])) if early and early["ks_p_seeds"] else float("nan")
+    p_mid = mid["ks_p"] if mid else float("nan")
+    text = (f"KS p(MB) at {t_early:g} s: median over seeds {p_early:.2g}; at {t_mid:g} s pooled {p_mid:.2g} "
+            f"(best AIC {best_mid}); at {t_late:g} s best AIC {best}")
+    holds = p_early > 0.05 and p_mid < 0.01 and best in ("exponential", "power_law")
+    return Measured(None, 0.0, text, bool(holds))
+
+
+def wall_dissipates_more(ctx, claim) -> Measured:
+    main = _main(ctx)
+    pooled = pooled_losses(select(ctx.results, "walls_friction", 500, only_completed=False))
+    alive = (pooled["e_after"] > 0) & pooled["binary"]
+    pair, wall = (pooled["kind"] == 0) & alive, (pooled["kind"] == 1) & alive
+
+    def frac(sel):  # slip loss over the energy just after the collision
+        return float(np.mean(pooled["slip_loss"][sel] / pooled["e_after"][sel]))
+
+    def tot(sel):  # collision + slip loss over the energy just before the collision
+        return float(np.mean(1 - (pooled["e_after"][sel] - pooled["slip_loss"][sel]) / pooled["e_before"][sel]))
+
+    led_pair = np.mean([r["ledger"]["pair_collisions"] / (2 * r["counts"]["pair"]) for r in main])
+    led_wall = np.mean([r["ledger"]["wall_collisions"] / r["counts"]["wall"] for r in main])
+    text = (f"binary impacts, slip loss / E after: wall {frac(wall):.3f}, pair {frac(pair):.3f}; (collision + slip) / "
+            f"E before: wall {tot(wall):.3f}, pair {tot(pair):.3f}; collisional loss per sphere per collision "
+            f"(ledger): wall {led_wall:.3g} J, pair {led_pair:.3g} J ({int(wall.sum())} wall, {int(pair.sum())} pair)")
+    return Measured(None, 0.0, text, bool(frac(wall) > frac(pair) and tot(wall) > tot(pair)))
+
+
+def walls_barely_matter(ctx, claim) -> Measured:
+    big = ctx.plan.big
+    per = select(ctx.results, "periodic_friction", big)
+    walls = select(ctx.results, "walls_friction", big)
+    e_diff = float(np.nanmax(np.abs(np.nanmean(norm_energy(per, "E_tot"), 0)
+                                    - np.nanmean(norm_energy(walls, "E_tot"), 0))))
+    c_diff = max(float(np.nanmax(np.abs(stats(per, k)["mean"] - stats(walls, k)["mean"]))) / big
+                 for k in ("n_slip", "n_roll", "n_move"))
+    text = f"N = {big}: max |ΔE/E0| = {e_diff:.3f}, max |Δn|/N = {c_diff:.3f} (periodic − walls, seed means)"
+    return Measured(None, 0.0, text, bool(e_diff <= 0.1 and c_diff <= 0.1))
+
+
+# ----------------------------------------------------------------------------- times to rest
+
+
+def _rest(ctx, name, n):
+    return [r["time"] for r in completed(select(ctx.results, name, n))]
+
+
+def _rest_text(ctx, n) -> str:
+    rms, tr = rest_vs_rms(ctx.results, n)
+    force = [r["time"] for r in completed(select(ctx.results, "rolling_law_force", n, only_completed=False))]
+    out = "; other start speeds (rms): " + ", ".join(f"{v:g} m/s → {np.mean(x):.2f} s" for v, x in zip(rms, tr) if x)
+    if force:
+        out += f"; rolling deceleration (5/7) μ_r g: {np.mean(force):.2f} s"
+    return out
+
+
+def rest_time(n):
+    """The measurement of the time to rest of N = ``n`` spheres with walls (qualitative: the larger system
+    stops sooner, as in the paper)."""
+
+    def measure(ctx, claim) -> Measured:
+        mean, std = _seed_stats(_rest(ctx, "walls_friction", n))
+        sizes = sorted({500, ctx.plan.big})
+        means = [np.mean(_rest(ctx, "walls_friction", k)) for k in sizes]
+        text = (f"N = {n}: {mean:.3g} ± {std:.2g} s; " + ", ".join(f"N = {k}: {m:.3g} s" for k, m in zip(sizes, means))
+                + _rest_text(ctx, n)
+                + collapse_note(select(ctx.results, "walls_friction", n, only_completed=False)))
+        return Measured(mean, std, text, bool(means[-1] < means[0]))
+
+    measure.__name__ = f"rest_time_{n}"
+    return measure
+
+
+def periodic_rest_time(ctx, claim) -> Measured:
+    big = ctx.plan.big
+    mean, std = _seed_stats(_rest(ctx, "periodic_friction", big))
+    walls = float(np.mean(_rest(ctx, "walls_friction", big)))
+    text = f"periodic N = {big}: {mean:.3g} ± {std:.2g} s; with walls {walls:.3g} s"
+    return Measured(mean, std, text, bool(mean > walls))
+
+
+# ----------------------------------------------------------------------------- Fig. 6
+
+
+def _arrows(ctx, ts):
+    """Longest arrow (m/s) of the coarse-grained velocity field (FIELD_CELLS per side) at ``ts`` s, per seed."""
+    return [float(np.interp(ts, r["times"], r["series"]["v_local_max"])) for r in _main(ctx)]
+
+
+def field_arrow(ts):
+    """The measurement of the longest arrow of the coarse-grained field at ``ts`` s (qualitative: within a
+    factor 2 of the paper's value; the start is calibrated on the t = 0 arrow)."""
+
+    def measure(ctx, claim) -> Measured:
+        mean, std = _seed_stats(_arrows(ctx, ts))
+        start, _ = _seed_stats(_arrows(ctx, 0.0))
+        s1 = completed(_main(ctx))[0]
+        snap = s1["snapshots"].get(ts, s1["snapshots"]["final"])
+        f = velocity_field(snap["positions"], snap["velocities"], s1["size"], FIELD_CELLS)
+        one = float(np.nanmax(np.hypot(f["vx"], f["vy"]))) if np.any(f["count"]) else 0.0
+        text = (f"longest arrow at {ts:g} s: {mean:.3g} ± {std:.2g} m/s over seeds (seed {s1['seed']}: {one:.3g}); "
+                f"relative to t = 0: {mean / start:.3g}")
+        return Measured(mean, std, text, bool(factor(mean, claim.paper) <= 2))
+
+    measure.__name__ = f"field_arrow_{ts:g}"
+    return measure
+
+
+def start_arrow(ctx, claim) -> Measured:
+    mean, std = _seed_stats(_arrows(ctx, FIG6_TIMES[0]))
+    vmax0, _ = _seed_stats([r["series"]["v_max"][0] for r in _main(ctx)])
+    return Measured(mean, std, f"longest arrow at t = 0: {mean:.3g} ± {std:.2g} m/s; largest sphere speed "
+                               f"{vmax0:.3g} m/s", True)
+
+
+def rolling_at_start(ctx, claim) -> Measured:
+    main = _main(ctx)
+    frac = float(np.mean([np.interp(1e-3, r["times"], r["series"]["n_roll"])
+                          / max(1.0, np.interp(1e-3, r["times"], r["series"]["n_move"])) for r in main]))
+    return Measured(frac, 0.0, f"n_roll/n_move at 1e-3 s: {frac:.3f}", frac >= 0.9)
+
+
+def maxwell_at_start(ctx, claim) -> Measured:
+    p0 = speed_distributions(_main(ctx))[0.0]["ks_p_seeds"]
+    return Measured(None, 0.0, "KS p(MB) per seed at t = 0: " + ", ".join(f"{p:.2f}" for p in p0),
+                    bool(np.median(p0) > 0.05))
+
+
+# ----------------------------------------------------------------------------- Tables I and II
+
+
+def table2_printed(ctx, claim) -> Measured:
+    dev = max(abs(round(r["closed_form"], 3) - r["paper"]) for r in ctx.rows2)
+    text = "; ".join(f"{r['case']} ({r['alpha']:g}, {r['beta']:g}): {r['closed_form']:.4f} (paper {r['paper']})"
+                     for r in ctx.rows2)
+    return Measured(dev, 0.0, text + f"; largest |rounded − printed| {dev:.4f}", True)
+
+
+def table1_printed(ctx, claim) -> Measured:
+    rows = [r for r in ctx.rows1 if r["case"] != "200-particle simulation"]
+    dev = max(abs(r["closed_form"] - r["paper"]) for r in rows)
+    match = sum(abs(r["closed_form"] - r["paper"]) <= 0.0015 for r in rows)
+    text = (f"closed form (A7)–(A9) with c = (1+β)/(1+q): rows matching the printed value to 3 decimals: {match} of "
+            f"{len(rows)}; largest deviation {dev:.3f} (see the notes under Table I)")
+    return Measured(dev, 0.0, text, False)
+
+
+def table1_runs(ctx, claim) -> Measured:
+    meas = [r for r in ctx.rows1 if r["case"] == "200-particle simulation"]
+    dev = max(abs(r["measured_in_run"] - r["paper"]) for r in meas)
+    text = "; ".join(f"({r['alpha']:g}, {r['beta']:g}): {r['measured_in_run']:.3f} ± {r['measured_spread']:.3f} "
+                     f"over {r['collisions']} pair collisions (paper {r['paper']})"
+                     + (f" [{r['note']}]" if r.get("note") else "") for r in meas)
+    printed = np.argsort([r["paper"] for r in meas])
+    ordered = bool(np.all(np.diff([meas[k]["measured_in_run"] for k in printed]) > 0))
+    return Measured(dev, 0.0, text + f"; largest deviation {dev:.3f}", ordered)
+
+
+def table2_closed_form_is_the_simulation(ctx, claim) -> Measured:
+    dev = max(abs(r["closed_form"] - r["simulation"]) for r in ctx.rows2)
+    exact = max(abs(r["closed_form"] - r["exact"]) for r in ctx.rows2 if np.isfinite(r["exact"]))
+    return Measured(dev, 0.0, f"max |closed form − simulation| = {dev:.1e}; max |closed form − exact fraction| "
+                              f"= {exact:.1e}", bool(dev < 1e-9 and exact < 1e-12))
+
+
+def table1_closed_form_is_the_simulation(ctx, claim) -> Measured:
+    dev = max(abs(r["closed_form"] - r["simulation"]) for r in ctx.rows1)
+    return Measured(dev, 0.0, f"max |closed form − simulation| = {dev:.1e}", bool(dev < 1e-6))
+
+
+def ledger_balance(ctx, claim) -> Measured:
+    worst = max(abs(r["ledger"]["balance"]) / r["e0"] for r in ctx.results if r["e0"] > 0)
+    return Measured(worst, 0.0, f"largest |balance|/E0 over {len(ctx.results)} runs: {worst:.1e}", worst < 1e-9)
