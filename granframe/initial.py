@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .core import layout as L
 from .core.state import State
 
 
@@ -103,3 +104,60 @@ def paper_initial_state(n: int = 500, seed=None, size=(0.25, 0.25), diameter: fl
     box = Periodic(size) if periodic else Walls(size)
     start = lattice_state(n, size=size, radius=diameter / 2, rms_speed=rms_speed, seed=seed, mass=mass)
     return thermalize(start, box, collisions_per_particle, progress)
+
+
+#: what sets the speed scale of a start (config key ``particles.initial.calibration``)
+CALIBRATIONS = ("rms_speed", "field_max", "sphere_max")
+#: random reassignments of the velocities over which the longest field arrow is averaged (field_max)
+FIELD_DRAWS = 200
+
+
+def expected_field_max(positions, velocities, size, field_cells: int = 10, draws: int = FIELD_DRAWS) -> float:
+    """The longest arrow (m/s) of the coarse-grained velocity field — the largest cell-mean velocity on a
+    ``field_cells`` × ``field_cells`` grid over the box ``size`` (m) — averaged over ``draws`` random
+    reassignments of the given velocities to the spheres (fixed random seed, so deterministic).
+
+    The arrow of one configuration is a maximum over noisy cell means (for 500 spheres in 100 cells its
+    relative scatter is ~25 %); the average is that of an equilibrium start, whose velocities are
+    independent of the positions, and depends on the start's speed scale, not on one draw.
+    """
+    from .analysis.fields import velocity_field
+
+    rng = np.random.default_rng(0)
+    v = np.asarray(velocities, dtype=float)
+    total = 0.0
+    for _ in range(draws):
+        field = velocity_field(positions, v[rng.permutation(len(v))], size, field_cells)
+        total += float(np.nanmax(np.hypot(field["vx"], field["vy"])))
+    return total / draws
+
+
+def calibrate_speed(state: State, size, calibration: str, max_speed: float | None = None,
+                    field_cells: int = 10) -> State:
+    """A copy of ``state`` with velocities and spins scaled by one factor λ so that its speed scale is
+    ``max_speed`` (m/s).
+
+    ``calibration``: ``"field_max"`` — the longest arrow of the coarse-grained velocity field (as the
+    paper's Fig. 6 draws it; :func:`expected_field_max`, the average over reassignments of the velocities)
+    is ``max_speed``; ``"sphere_max"`` — the largest sphere speed is ``max_speed``; ``"rms_speed"`` —
+    unchanged (the lattice rms speed sets the scale). A rolling start stays rolling, and since elastic
+    frictionless dynamics is scale-free, a thermalised start scaled by λ is a start thermalised at λ times
+    the speed.
+    """
+    if calibration not in CALIBRATIONS:
+        raise ValueError(f"calibration = {calibration!r} is not allowed: choose one of {', '.join(CALIBRATIONS)}")
+    out = state.copy()
+    if calibration == "rms_speed":
+        return out
+    if not (max_speed is not None and max_speed > 0 and math.isfinite(max_speed)):
+        raise ValueError(f"max_speed = {max_speed!r} is out of range: calibration = {calibration!r} needs "
+                         "0 < max_speed < inf (m/s)")
+    if calibration == "field_max":
+        now = expected_field_max(state.positions, state.velocities, size, field_cells)
+    else:
+        now = float(np.max(np.hypot(state.velocities[:, 0], state.velocities[:, 1])))
+    if not now > 0:
+        raise ValueError(f"calibration = {calibration!r}: the start has no motion to scale to max_speed = "
+                         f"{max_speed!r} m/s (give rms_speed > 0)")
+    out.table[:, L.VX : L.WZ + 1] *= max_speed / now  # velocities and every spin component
+    return out

@@ -11,6 +11,7 @@ import pytest
 
 import granframe as gf
 from granframe.config import load_config
+from granframe.initial import expected_field_max
 from granframe.paper import appendix as A
 from granframe.paper import claims as C
 from granframe.paper import measures as M
@@ -57,6 +58,11 @@ def test_scaled_start_is_the_same_configuration_at_another_energy():
     np.testing.assert_allclose(scaled.spins, direct.spins, atol=1e-7)
     again = runs._scaled(runs._thermalise(data)[1], 0.4)  # same seed, same start
     np.testing.assert_array_equal(again.table, scaled.table)
+    calibrated = runs.start_state(unit, data)  # the scenario's calibration: longest field arrow 0.99 m/s
+    init = load_config(data).particles.initial
+    assert init.calibration == "field_max"
+    assert expected_field_max(calibrated.positions, calibrated.velocities, (0.25, 0.25),
+                              init.field_cells) == pytest.approx(init.max_speed, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -102,9 +108,9 @@ def test_quick_tables(quick):
 #: the verdicts quick mode must give for the claims it can decide (2 seeds, N ≤ 1000, 200 collisions per
 #: sphere of thermalisation); each is decided by the runs, and changes of the physics can change it
 QUICK_VERDICTS = {
-    "C1": C.REPRODUCED, "C6": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.QUALITATIVE, "C16": C.REPRODUCED,
+    "C1": C.REPRODUCED, "C7": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.QUALITATIVE,
     "T1": C.NOT_REPRODUCED, "T1b": C.NOT_REPRODUCED, "T2": C.REPRODUCED,
-    "C10b": C.NOT_DECIDED, "C10c": C.NOT_DECIDED, "C13": C.NOT_DECIDED,
+    "C10b": C.NOT_DECIDED, "C10c": C.NOT_DECIDED, "C11b": C.NOT_DECIDED, "C12": C.NOT_DECIDED, "C13": C.NOT_DECIDED,
 }
 
 

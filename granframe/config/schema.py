@@ -16,7 +16,7 @@ import attrs
 
 from ..core.state import STEEL_DENSITY
 from ..core.validation import in_range, non_negative, one_of, positive
-from ..initial import paper_initial_state
+from ..initial import CALIBRATIONS, paper_initial_state
 from ..physics.base import Boundary, CollisionRule, SubstrateModel
 from ..physics.boundary import Walls
 from ..physics.collision import VelocityDependentRestitution
@@ -83,7 +83,9 @@ class InitialConfig:
     collisions per sphere, then spins set to rolling — the paper's protocol), ``"lattice"`` (lattice and
     random velocities, zero spins, no thermalisation) or ``"file"`` (the last frame, or ``frame``, of a
     granframe H5MD file, or an ``.npz`` file with ``positions``, ``velocities``, ``spins``, ``radius``,
-    ``mass``). ``rms_speed`` (m/s) sets the root-mean-square speed of the lattice start.
+    ``mass``). ``rms_speed`` (m/s) sets the root-mean-square speed of the lattice start; ``calibration``
+    may instead scale the (thermalised) start to a speed ``max_speed`` (m/s) measured on it
+    (:func:`granframe.initial.calibrate_speed`).
     """
 
     kind: str = attrs.field(default="paper", validator=one_of("paper", "lattice", "file"),
@@ -96,10 +98,21 @@ class InitialConfig:
     path: typing.Optional[str] = attrs.field(
         default=None, metadata=_doc("H5MD run file or .npz (kind = file); relative to the config file"))
     frame: int = attrs.field(default=-1, metadata=_doc("frame of the run file to start from (-1: last)"))
+    calibration: str = attrs.field(default="rms_speed", validator=one_of(*CALIBRATIONS), metadata=_doc(
+        "what sets the start's speed scale (kind = paper or lattice; applied after the thermalisation): rms_speed, "
+        "field_max (longest arrow of the coarse-grained velocity field, averaged over reassignments of the "
+        "velocities, = max_speed) or sphere_max (largest sphere speed = max_speed)"))
+    max_speed: typing.Optional[float] = attrs.field(default=None, validator=_optional(positive), metadata=_doc(
+        "speed the start is scaled to (calibration = field_max or sphere_max)", "m/s"))
+    field_cells: int = attrs.field(default=10, validator=_integer_at_least(1), metadata=_doc(
+        "cells per side of the coarse-grained velocity field (calibration = field_max)", "1"))
 
     def __attrs_post_init__(self):
         if self.kind == "file" and not self.path:
             raise ValueError("InitialConfig.path is missing: kind = 'file' needs path = '<file.h5 or file.npz>'")
+        if self.calibration != "rms_speed" and self.max_speed is None:
+            raise ValueError(f"InitialConfig.max_speed is missing: calibration = {self.calibration!r} needs "
+                             "max_speed = <m/s>")
 
 
 @attrs.frozen

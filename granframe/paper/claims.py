@@ -122,7 +122,7 @@ CLAIMS = (
     Claim("C9", "Appendix", "Particle–wall collisions dissipate more per collision than particle–particle ones.",
           M.wall_dissipates_more, "wall > pair for the slip fraction and for the total fraction"),
     Claim("C10a", "3", "N = 500 with walls comes to rest at t = {paper} {unit}.", M.rest_time(500),
-          "the larger system stops sooner", 8.64, "s", PRINTED, ((1600,), ())),
+          "the larger system stops sooner", 8.64, "s", PRINTED),
     Claim("C10b", "4", "N = 1600 with walls comes to rest at t = {paper} {unit}.", M.rest_time(1600),
           "the larger system stops sooner", 2.79, "s", PRINTED, ((1600,), ())),
     Claim("C10c", "17", "N = 1600 in the periodic box comes to rest at t = {paper} {unit}.", M.periodic_rest_time,
@@ -172,7 +172,7 @@ class Check:
 
 
 START = (
-    Check("S1", "Fig. 6: the longest arrow at t = 0 is 0.99 m/s (the start is calibrated on it)", M.start_arrow),
+    Check("S1", "Fig. 6: the longest arrow of the field at t = 0 (the start is calibrated on it)", M.start_arrow),
     Check("S2", "Fig. 8: almost all spheres roll up to ~1e-3 s (every sphere rolls at t = 0)", M.rolling_at_start),
     Check("S3", "Fig. 19: P(v) is Maxwell–Boltzmann at t = 0 (the thermalised start)", M.maxwell_at_start),
 )

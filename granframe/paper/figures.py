@@ -13,7 +13,7 @@ import numpy as np
 
 from ..analysis import seed_statistics, velocity_field
 from ..analysis.speeds import MODELS
-from .results import (completed, last, norm_energy, pooled_losses, rates, rest_vs_rms, select, slip_window,
+from .results import (completed, last, norm_energy, pooled_losses, rates, rest_vs_speed, select, slip_window,
                       speed_distributions, stack, stats)
 from ..config import load_config
 from .runs import FIELD_CELLS, FIG6_TIMES
@@ -291,16 +291,17 @@ def write_figures(plan, results, out: Path, log=print) -> dict:
 
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for n in (500, plan.big):
-        rms, tr = rest_vs_rms(results, n)
-        ax.errorbar(rms, [np.mean(x) for x in tr], yerr=[np.std(x) for x in tr], fmt="o-", label=f"N = {n}")
+        speeds, tr = rest_vs_speed(results, n)
+        ax.errorbar(speeds, [np.mean(x) for x in tr], yerr=[np.std(x) for x in tr], fmt="o-", label=f"N = {n}")
         if n in PAPER_REST:
             ax.axhline(PAPER_REST[n], ls=":", color=ax.lines[-1].get_color(), label=f"paper, N = {n}")
         force = [r["time"] for r in completed(select(results, "rolling_law_force", n, only_completed=False))]
         if force:
-            rms0 = load_scenario("walls_friction")["particles"]["initial"]["rms_speed"]
-            ax.errorbar([rms0], [np.mean(force)], yerr=[np.std(force)], fmt="s", mfc="none",
+            speed0 = load_scenario("walls_friction")["particles"]["initial"]["max_speed"]
+            ax.errorbar([speed0], [np.mean(force)], yerr=[np.std(force)], fmt="s", mfc="none",
                         label=f"N = {n}, rolling deceleration (5/7) μ_r g")
-    ax.set(xlabel="rms speed at t = 0 (m/s)", ylabel="time to rest (s)", ylim=(0, None))
+    ax.set(xlabel="start speed scale: longest arrow of the field at t = 0 (m/s)", ylabel="time to rest (s)",
+           xscale="log", ylim=(0, None))
     ax.legend(fontsize=7)
     save(fig, "figS4_rest_time", "Time to rest vs start energy (walls, friction), with the paper's values.")
     log(f"[reproduce] figures: {len(figs)} in {time.perf_counter() - t0:.1f} s wall")

@@ -14,9 +14,12 @@ import numpy as np
 
 from ..analysis import velocity_field
 from ..analysis.structure import mean_cluster_size
+from ..config import load_config
+from ..initial import expected_field_max
 from .results import (collapse_note, completed, factor, first_cross, last, norm_energy, pooled_losses, rates,
-                      rest_vs_rms, select, slip_window, speed_distributions, stats)
+                      rest_vs_speed, select, slip_window, speed_distributions, stats)
 from .runs import FIELD_CELLS, FIG6_TIMES, SPEED_TIMES
+from .scenarios import load_scenario
 
 #: clusters: spheres whose centres are at most (1 + CLUSTER_DELTA) contact distances apart are bonded
 CLUSTER_DELTA = 0.1
@@ -310,9 +313,10 @@ def _rest(ctx, name, n):
 
 
 def _rest_text(ctx, n) -> str:
-    rms, tr = rest_vs_rms(ctx.results, n)
+    speeds, tr = rest_vs_speed(ctx.results, n)
     force = [r["time"] for r in completed(select(ctx.results, "rolling_law_force", n, only_completed=False))]
-    out = "; other start speeds (rms): " + ", ".join(f"{v:g} m/s → {np.mean(x):.2f} s" for v, x in zip(rms, tr) if x)
+    out = "; other start speeds (longest arrow at t = 0): " + ", ".join(
+        f"{v:.3g} m/s → {np.mean(x):.2f} s" for v, x in zip(speeds, tr) if x)
     if force:
         out += f"; rolling deceleration (5/7) μ_r g: {np.mean(force):.2f} s"
     return out
@@ -371,10 +375,18 @@ def field_arrow(ts):
 
 
 def start_arrow(ctx, claim) -> Measured:
-    mean, std = _seed_stats(_arrows(ctx, FIG6_TIMES[0]))
-    vmax0, _ = _seed_stats([r["series"]["v_max"][0] for r in _main(ctx)])
-    return Measured(mean, std, f"longest arrow at t = 0: {mean:.3g} ± {std:.2g} m/s; largest sphere speed "
-                               f"{vmax0:.3g} m/s", True)
+    """The calibration of the start: the average longest arrow at t = 0 against the configs' max_speed."""
+    main = _main(ctx)
+    init = load_config(load_scenario("walls_friction")).particles.initial
+    expected = [expected_field_max(r["snapshots"][0.0]["positions"], r["snapshots"][0.0]["velocities"], r["size"],
+                                   init.field_cells) for r in main]
+    one, _ = _seed_stats(_arrows(ctx, FIG6_TIMES[0]))
+    vmax0, _ = _seed_stats([r["series"]["v_max"][0] for r in main])
+    text = (f"calibration {init.calibration}: average longest arrow at t = 0 {np.mean(expected):.4g} m/s (config "
+            f"max_speed {init.max_speed} m/s); the arrow of the actual starts {one:.3g} m/s; largest sphere speed "
+            f"{vmax0:.3g} m/s (seed means)")
+    holds = init.calibration != "field_max" or all(abs(e - init.max_speed) <= 1e-9 * init.max_speed for e in expected)
+    return Measured(float(np.mean(expected)), 0.0, text, bool(holds))
 
 
 def rolling_at_start(ctx, claim) -> Measured:

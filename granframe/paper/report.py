@@ -94,6 +94,24 @@ def _number(v, unit="") -> str:
     return f"{v:.3g} {unit}".strip() if isinstance(v, float) else str(v)
 
 
+def _start_text(init, results) -> str:
+    """How the scenarios set the start's speed scale, and the rms speeds that came out of it."""
+    rms = {}
+    for r in results:
+        if r["name"] == "walls_friction":
+            rms.setdefault(r["n"], []).append(r["rms0"])
+    speeds = ", ".join(f"N = {n}: {np.mean(v):.3g} ± {np.std(v):.2g}" for n, v in sorted(rms.items()))
+    if init.calibration == "field_max":
+        how = (f"each start (every N and seed) is scaled so that the longest arrow of its coarse-grained velocity "
+               f"field ({init.field_cells} × {init.field_cells} cells) is {init.max_speed:g} m/s, the paper's "
+               "Fig. 6 at t = 0")
+    elif init.calibration == "sphere_max":
+        how = f"each start is scaled so that its largest sphere speed is {init.max_speed:g} m/s"
+    else:
+        how = f"rms speed {init.rms_speed:g} m/s for every N"
+    return f"{how}; rms speeds at t = 0 (m/s, walls): {speeds}"
+
+
 def _claims_table(rows) -> str:
     lines = ["| id | the paper says | fig. | paper | measured | tolerance | verdict |", "|---|---|---|---|---|---|---|"]
     for c in rows:
@@ -185,7 +203,7 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
         "quick_note": (" **Quick mode**: fewer seeds, smaller systems, shorter thermalisation — not the reference "
                        "numbers." if quick else ""),
         "seeds": ", ".join(map(str, plan.seeds)), "collisions_per_particle": cpp,
-        "start_energy": f"rms speed {cfg.particles.initial.rms_speed:g} m/s for every N",
+        "start_energy": _start_text(cfg.particles.initial, results),
         "e0_mean": e0.mean(), "e0_std": e0.std(), "n_main": cfg.particles.n,
         "diameter_mm": cfg.particles.diameter * 1e3, "density": cfg.particles.density or 7850.0,
         "lx": lx, "ly": ly, "alpha_w": cfg.boundary.alpha, "beta_w": cfg.boundary.beta,

@@ -131,17 +131,17 @@ def pooled_losses(rs):
     return {k: np.concatenate([r["losses"][k] for r in rs]) for k in keys}
 
 
-def rest_vs_rms(results, n):
-    """(rms speeds m/s, [times to rest s per seed]) for N = n with walls and friction."""
+def rest_vs_speed(results, n):
+    """(start speed scales max_speed m/s, [times to rest s per seed]) for N = n with walls and friction."""
     groups = {}
     for r in results:
-        if r["name"] == "rms_sweep" and r["tag"][0] == n:
+        if r["name"] == "speed_sweep" and r["tag"][0] == n:
             if r["reason"] != "collapse":
                 groups.setdefault(r["tag"][1], []).append(r["time"])
-    rms0 = load_scenario("walls_friction")["particles"]["initial"]["rms_speed"]
-    groups[rms0] = [r["time"] for r in completed(select(results, "walls_friction", n))]
-    rms = sorted(groups)
-    return rms, [groups[k] for k in rms]
+    speed = load_scenario("walls_friction")["particles"]["initial"]["max_speed"]
+    groups[speed] = [r["time"] for r in completed(select(results, "walls_friction", n))]
+    speeds = sorted(groups)
+    return speeds, [groups[k] for k in speeds]
 
 
 def extrapolated_time(rs, level=1e-10):

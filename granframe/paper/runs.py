@@ -1,9 +1,10 @@
 """What the reproduction runs, and running it: the plan, the thermalised starts, one run per task.
 
-Each start (size, seed, box) is thermalised once at an rms speed of 1 m/s and scaled to the speed
-of its config (elastic frictionless dynamics is scale-free); every task then runs one scenario
-config from its start, recording the observables of :class:`granframe.analysis.Recorder` at
-exact sampling times. Tasks run in a pool of processes. Times in s, energies in J.
+Each start (size, seed, box) is thermalised once at an rms speed of 1 m/s, scaled to the speed of
+its config and calibrated as the config says (elastic frictionless dynamics is scale-free); every
+task then runs one scenario config from its start, recording the observables of
+:class:`granframe.analysis.Recorder` at exact sampling times. Tasks run in a pool of processes.
+Times in s, energies in J.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from ..analysis import Recorder, sampling_times
 from ..config import load_config, with_overrides
 from ..core import layout as L
 from ..core.errors import InelasticCollapseError
-from ..initial import paper_initial_state
+from ..initial import calibrate_speed, paper_initial_state
 from ..simulation import Simulation
 from . import appendix as A
 from .scenarios import NAMES, load_scenario, override
@@ -37,7 +38,7 @@ class Plan:
     sizes: tuple = (50, 100, 200, 500, 1000, 1600)
     periodic_sizes: tuple = (200, 500, 1000, 1600)
     big: int = 1600  #: N of Fig. 4 and of the periodic box (Figs 16–18)
-    rms_sweep: tuple = (0.2, 0.4, 0.8, 1.6)  #: m/s, start energies for the time-to-rest study
+    speed_factors: tuple = (0.5, 2.0, 4.0)  #: start speed scales (× the configs' max_speed) for figS4
     collisions_per_particle: float | None = None  #: None: as in the config files (1000)
     t_sample: float = 10.0  #: sampling window of the friction runs
     t_stop: float | None = None  #: None: the configs' stopping time (1e4 s) for the frictionless runs
@@ -46,7 +47,7 @@ class Plan:
 
 
 FULL = Plan()
-QUICK = Plan(seeds=(1, 2), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=1000, rms_sweep=(0.2, 0.8),
+QUICK = Plan(seeds=(1, 2), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=1000, speed_factors=(0.5, 2.0),
              collisions_per_particle=200, t_sample=8.0, t_stop=100.0, measure_events=50_000)
 
 
@@ -78,6 +79,15 @@ def _scaled(state, rms_speed):
     out = state.copy()
     out.table[:, L.VX : L.WY + 1] *= rms_speed
     return out
+
+
+def start_state(unit, data):
+    """The start of config ``data`` from its start thermalised at 1 m/s: scaled to the config's rms speed,
+    then calibrated as the config says (:func:`granframe.initial.calibrate_speed`)."""
+    cfg = load_config(data)
+    init = cfg.particles.initial
+    return calibrate_speed(_scaled(unit, init.rms_speed), cfg.boundary.size, init.calibration, init.max_speed,
+                           init.field_cells)
 
 
 # ----------------------------------------------------------------------------- one run
@@ -125,7 +135,8 @@ def _run(task):
     return {"name": task["name"], "n": cfg.particles.n, "seed": cfg.seed, "tag": task.get("tag"),
             "series": full, "snapshots": snaps, "time": sim.time, "reason": reason, "collapse": collapse,
             "ledger": sim.ledger, "counts": sim.event_counts, "losses": losses, "cpu": time.process_time() - t0,
-            "e0": sim.initial_energy, "mass": float(final.mass[0]), "size": size, "times": times}
+            "e0": sim.initial_energy, "mass": float(final.mass[0]), "size": size, "times": times,
+            "rms0": float(np.sqrt(np.mean(np.sum(state.velocities**2, axis=1))))}
 
 
 # ----------------------------------------------------------------------------- the plan
@@ -158,11 +169,11 @@ def _tasks(plan: Plan):
             cfg = with_overrides(override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp),
                                  {"substrate.rolling_law": "force"})
             out.append(("rolling_law_force", n, cfg, False, friction_times[:2], ()))
-            for rms in plan.rms_sweep:
-                if rms == base["walls_friction"]["particles"]["initial"]["rms_speed"]:
-                    continue  # the main runs
-                cfg = override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp, rms_speed=rms)
-                out.append(("rms_sweep", (n, rms), cfg, False, friction_times[:2], ()))
+            speed = base["walls_friction"]["particles"]["initial"]["max_speed"]
+            for f in plan.speed_factors:
+                cfg = with_overrides(override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp),
+                                     {"particles.initial.max_speed": f * speed})
+                out.append(("speed_sweep", (n, f * speed), cfg, False, friction_times[:2], ()))
     return out
 
 
@@ -217,7 +228,7 @@ def run_all(plan: Plan, processes: int = 2, log=print):
         log(f"[reproduce] thermalisation: {len(order)} starts, {cpu:.1f} s CPU, {time.perf_counter() - w0:.1f} s wall")
         jobs = []
         for name, tag, cfg, measure, times, snaps in tasks:
-            state = _scaled(states[_initial_key(cfg)], cfg["particles"]["initial"]["rms_speed"])
+            state = start_state(states[_initial_key(cfg)], cfg)
             jobs.append({"name": name, "tag": tag, "cfg": cfg, "state": state, "measure": measure,
                          "measure_events": plan.measure_events,
                          "times": np.asarray(times), "snapshots": snaps})

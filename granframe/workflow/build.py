@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from ..config import ConfigError, RunConfig, load_config, parse_toml
 from ..core.state import State
-from ..initial import lattice_state, thermalize
+from ..initial import calibrate_speed, lattice_state, thermalize
 from ..io.h5md import load_state, read_config_text
 from ..simulation import Simulation
 
 
 def build_state(cfg: RunConfig, progress=None) -> State:
     """The initial :class:`~granframe.State` of ``cfg`` (thermalised for kind = "paper", reporting the
-    fraction done to ``progress`` if given)."""
+    fraction done to ``progress`` if given; then calibrated as ``particles.initial.calibration`` says)."""
     p, init = cfg.particles, cfg.particles.initial
     if init.kind == "file":
         state = load_state(init.path, frame=init.frame)
@@ -20,9 +20,9 @@ def build_state(cfg: RunConfig, progress=None) -> State:
         return state
     start = lattice_state(p.n, size=cfg.boundary.size, radius=p.diameter / 2, rms_speed=init.rms_speed,
                           seed=cfg.seed, mass=p.particle_mass)
-    if init.kind == "lattice":
-        return start
-    return thermalize(start, cfg.boundary, init.collisions_per_particle, progress)
+    if init.kind == "paper":
+        start = thermalize(start, cfg.boundary, init.collisions_per_particle, progress)
+    return calibrate_speed(start, cfg.boundary.size, init.calibration, init.max_speed, init.field_cells)
 
 
 def build_simulation(config, state: State | None = None, progress=None) -> Simulation:
