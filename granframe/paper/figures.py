@@ -13,9 +13,11 @@ import numpy as np
 
 from ..analysis import seed_statistics, velocity_field
 from ..analysis.speeds import MODELS
+from ..analysis.structure import cluster_sizes, mean_cluster_size
 from .results import (completed, last, norm_energy, pooled_losses, rates, rest_vs_speed, select, slip_window,
                       speed_distributions, stack, stats)
 from ..config import load_config
+from .measures import CLUSTER_DELTA
 from .runs import FIELD_CELLS, FIG6_TIMES
 from .scenarios import load_scenario
 
@@ -63,6 +65,43 @@ def _saver(out: Path, figures: dict):
         figures[name] = caption
 
     return save
+
+
+def _periodic_clustering(plt, plan, results, save) -> None:
+    """figS2: dispersion index vs t and vs N beside the clusters at contact (freud): the weight-average
+    cluster size vs N and the cluster-size distribution at rest, each against the thermalised start."""
+    fig, axs = plt.subplots(2, 2, figsize=(10, 7.2))
+    ns = sorted(set(plan.periodic_sizes) | {plan.big})
+    per_n = {key: [] for key in ("disp0", "disp1", "size0", "size1")}  # per N: the values of every seed
+    for n in ns:
+        rs = select(results, "periodic_friction", n)
+        _band(axs[0, 0], rs, "dispersion", rs[0]["times"] > 0, f"N = {n}")
+        done = completed(rs)
+        per_n["disp0"].append([r["series"]["dispersion"][0] for r in done])
+        per_n["disp1"].append([last(r, "dispersion") for r in done])
+        for key, when in (("size0", 0.0), ("size1", "final")):
+            per_n[key].append([mean_cluster_size(r["snapshots"][when]["positions"], r["snapshots"][when]["radius"],
+                                                 r["size"], True, CLUSTER_DELTA) for r in done])
+        sizes = np.concatenate([cluster_sizes(r["snapshots"]["final"]["positions"], r["snapshots"]["final"]["radius"],
+                                              r["size"], True, CLUSTER_DELTA) for r in done])
+        values, counts = np.unique(sizes, return_counts=True)
+        axs[1, 1].loglog(values, values * counts / sizes.sum(), "o-", ms=3, label=f"N = {n}")
+    for ax, key in ((axs[0, 1], "disp"), (axs[1, 0], "size")):
+        for suffix, fmt, colour, label in (("0", "o--", "0.5", "start"), ("1", "s-", "tab:blue", "at rest")):
+            v = per_n[key + suffix]
+            ax.errorbar(ns, [np.mean(x) for x in v], yerr=[np.std(x) for x in v], fmt=fmt, color=colour, label=label)
+    axs[0, 0].set(xscale="log", xlabel="t (s)", ylabel=f"dispersion index ({FIELD_CELLS} × {FIELD_CELLS} cells)")
+    axs[0, 1].set(xlabel="N", ylabel="dispersion index")
+    axs[1, 0].set(xlabel="N", ylabel=r"mean cluster size $\sum s^2 / \sum s$", yscale="log")
+    axs[1, 1].set(xlabel="cluster size s (spheres)", ylabel="fraction of spheres in clusters of size s")
+    for ax in axs.flat:
+        ax.legend(fontsize=7, title="at rest, all seeds" if ax is axs[1, 1] else None, title_fontsize=7)
+    fig.tight_layout()
+    save(fig, "figS2_periodic_clustering", "Periodic box with friction: variance-to-mean ratio of the sphere counts "
+         f"in {FIELD_CELLS} × {FIELD_CELLS} cells (1 for a random placement) vs time and vs N, and clusters of "
+         f"spheres within {1 + CLUSTER_DELTA:g} contact distances (freud): weight-average cluster size vs N and the "
+         "cluster-size distribution at rest; start = the thermalised homogeneous state of the same N (mean ± std "
+         "over seeds).")
 
 
 def write_figures(plan, results, out: Path, log=print) -> dict:
@@ -258,21 +297,7 @@ def write_figures(plan, results, out: Path, log=print) -> dict:
         ax.legend(fontsize=7)
     save(fig, "figS1_sizes", "System sizes with walls and friction: 6 d_average/L, E/E0 and n_slip/N.")
 
-    fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
-    ns = sorted(set(plan.periodic_sizes) | {plan.big})
-    finals = []
-    for n in ns:
-        rs = select(results, "periodic_friction", n)
-        tt = rs[0]["times"]
-        mm = tt > 0
-        _band(axs[0], rs, "dispersion", mm, f"N = {n}")
-        finals.append([last(r, "dispersion") for r in completed(rs)])
-    axs[0].set(xscale="log", xlabel="t (s)", ylabel=f"dispersion index ({FIELD_CELLS} × {FIELD_CELLS} cells)")
-    axs[0].legend(fontsize=8)
-    axs[1].errorbar(ns, [np.mean(f) for f in finals], yerr=[np.std(f) for f in finals], fmt="o-")
-    axs[1].set(xlabel="N", ylabel="dispersion index at rest")
-    save(fig, "figS2_periodic_clustering", "Periodic box with friction: variance-to-mean ratio of the "
-          f"sphere counts in {FIELD_CELLS} × {FIELD_CELLS} cells (1 for a random placement) vs time, and at rest vs N.")
+    _periodic_clustering(plt, plan, results, save)
 
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
     pooled = pooled_losses(select(results, "walls_friction", 500, only_completed=False))
