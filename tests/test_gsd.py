@@ -25,6 +25,7 @@ def runs(tmp_path_factory):
                            "run": {"until": 0.3}, "output": {"every": 0.1}})
     # one sphere, no friction, periodic: it crosses the box three times along a straight line
     free = C.load_config({"seed": 1, "particles": {"n": 1, "initial": {"kind": "lattice", "rms_speed": 0.3}},
+                          "collision": {"type": "constant", "alpha": 1.0, "beta": -1.0},  # the thermalisation's loop
                           "substrate": {"type": "none"}, "boundary": {"type": "periodic", "size": [0.02, 0.02]},
                           "run": {"until": 0.2}, "output": {"every": 0.01}})
     return {name: W.run(cfg, d / f"{name}.h5", quiet=True) for name, cfg in
