@@ -200,8 +200,20 @@ def export(path: Path = typer.Argument(..., help="Run file."),
 @app.command()
 @_user_errors
 def reproduce(out: Path = typer.Option(..., "--out", "-o", help="Output folder for figures, tables, report."),
-              quick: bool = typer.Option(False, "--quick", help="Reduced version (fewer seeds, smaller systems).")):
-    """Reproduce every figure and table of the paper (granframe.paper)."""
+              quick: bool = typer.Option(False, "--quick", help="Reduced version (fewer seeds, smaller systems)."),
+              study: bool = typer.Option(False, "--study", help="Run the sensitivity study of the paper's open "
+                                         "choices instead (resumable; summary into OUT/study)."),
+              runs: Path = typer.Option(Path(".granframe-study"), "--runs", help="Folder for the study's run "
+                                        "files (H5MD, not needed afterwards; the disk need is checked first)."),
+              workers: int = typer.Option(2, "--workers", help="Dask worker processes of the study.")):
+    """Reproduce every figure and table of the paper (granframe.paper), or run its sensitivity study."""
+    if study:
+        try:
+            from .paper.study import main as study_main
+        except ImportError as exc:
+            _fail(f"granframe.paper is not available ({exc})")
+        study_main(out=out, runs=runs, workers=workers)
+        return
     try:
         from .paper.reproduce import main
     except ImportError as exc:

@@ -17,7 +17,7 @@ from ..analysis.structure import mean_cluster_size
 from ..config import load_config
 from ..initial import expected_field_max
 from .results import (collapse_note, completed, factor, first_cross, last, norm_energy, pooled_losses, rates,
-                      rest_vs_speed, select, slip_window, speed_distributions, stats)
+                      rest_vs_speed, select, slip_window, speed_distributions, stats, window_end)
 from .runs import FIELD_CELLS, FIG6_TIMES, SPEED_TIMES
 from .scenarios import load_scenario
 
@@ -199,16 +199,13 @@ def rate_peak_at_slip_peak(ctx, claim) -> Measured:
 
 def slip_window_end(ctx, claim) -> Measured:
     main = _main(ctx)
-    ends, exists = [], True
-    for r in main:
-        k = np.flatnonzero(r["series"]["n_slip"] > r["series"]["n_roll"])
-        exists &= k.size > 0
-        ends.append(float(r["times"][k[-1]]) if k.size else float("nan"))
+    ends = [window_end(r["times"], r["series"]["n_slip"], r["series"]["n_roll"]) for r in main]
+    exists = all(np.isfinite(ends))
     mean, std = _seed_stats(ends)
     late = float(np.mean([np.interp(1.0, r["times"], r["series"]["n_roll"])
                           / max(1.0, np.interp(1.0, r["times"], r["series"]["n_move"])) for r in main]))
     win = slip_window(main)
-    text = (f"last time with n_slip > n_roll: {mean:.3g} ± {std:.2g} s (per seed; seed-mean window "
+    text = (f"end of the first stretch with n_slip > n_roll: {mean:.3g} ± {std:.2g} s (per seed; seed-mean window "
             f"[{win[0]:.3g}, {win[1]:.3g}] s); n_roll/n_move at 1 s: {late:.3f}")
     return Measured(mean, std, text, bool(exists and late >= 0.9))
 

@@ -112,6 +112,35 @@ def _start_text(init, results) -> str:
     return f"{how}; rms speeds at t = 0 (m/s, walls): {speeds}"
 
 
+def _sustained_text(results) -> str:
+    """How often the sustained-contact rule acted in the runs measured event by event, and what it removed."""
+    from .results import pooled_losses
+
+    rs = select(results, "walls_friction", 500, only_completed=False)
+    if not rs or rs[0]["losses"] is None:
+        return "Not measured."
+    pooled = pooled_losses(rs)
+    lines = []
+    for kind, what in ((0, "pair merged into a rigid doublet"), (1, "sphere stopped at a wall")):
+        sel = pooled["sustained"] & (pooled["kind"] == kind)
+        lost = pooled["e_before"][sel] - pooled["e_after"][sel]
+        lines.append(f"{what}: {sel.sum() / len(rs):.1f} per run, removing {lost.sum() / len(rs):.3g} J per run "
+                     f"({lost.sum() / sum(r['e0'] for r in rs):.2%} of E0)")
+    return (f"In the N = 500 runs stepped event by event ({len(rs)} seeds): " + "; ".join(lines)
+            + ". The rule acts on a pair or a sphere pressed together by the substrate forces so that its next "
+            "bounce would come within t_contact; collisions resolved together at one instant (multi-body contacts) "
+            "are recorded once, so these are lower bounds.")
+
+
+def _study_text(out) -> str:
+    from .study_results import load_summary, section
+
+    summary = load_summary(out)
+    if summary is None:
+        return "Not run yet: `granframe reproduce --study --out` this folder writes it (then rerun the reproduction)."
+    return section(summary)
+
+
 def _claims_table(rows) -> str:
     lines = ["| id | the paper says | fig. | paper | measured | tolerance | verdict |", "|---|---|---|---|---|---|---|"]
     for c in rows:
@@ -212,7 +241,8 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
         "stop_ratio": frictionless.run.stop_ratio, "t_stop": t_stop, "extrapolation": extrapolation,
         "claims_table": _claims_table(cl["claims"]), "claims_details": _claims_details(cl["claims"]),
         "claims_summary": _claims_summary(cl["claims"]), "start_table": _listed_table(cl["start"]),
-        "checks_table": _listed_table(cl["checks"]),
+        "checks_table": _listed_table(cl["checks"]), "sustained": _sustained_text(results),
+        "study": _study_text(out),
         "runs_table": _runs_table(results), "figures": _figures(figs),
         "table1": (out / "table1.md").read_text().rstrip(), "table2": (out / "table2.md").read_text().rstrip(),
         "table_notes": table_notes(rows1, rows2), "timings_table": _timings_table(timings, wall),

@@ -76,6 +76,16 @@ def factor(a, b):
     return float(max(a, b) / min(a, b)) if a > 0 and b > 0 else float("inf")
 
 
+def window_end(t, slip, roll) -> float:
+    """End (s) of the first stretch of sampling times ``t`` with slip > roll counts (NaN if there is none):
+    the slip-dominated window of the paper, not a later moment when one last sphere slips."""
+    k = np.flatnonzero(np.asarray(slip) > np.asarray(roll))
+    if not k.size:
+        return float("nan")
+    gaps = np.flatnonzero(np.diff(k) > 1)
+    return float(t[k[gaps[0]] if gaps.size else k[-1]])
+
+
 def slip_window(rs):
     """(first, last) sampled time at which the seed-mean n_slip exceeds the seed-mean n_roll."""
     t = rs[0]["times"]

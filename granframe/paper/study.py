@@ -1,0 +1,241 @@
+"""The sensitivity study of the choices the paper leaves open: ``granframe reproduce --study``.
+
+Each *axis* is one open choice of the paper's scenario 1 (walls, friction, velocity-dependent
+restitution; :mod:`granframe.paper.scenarios`): the start calibration and energy, the rolling law,
+the parameters of the velocity-dependent restitution, the wall rule and its α_w/β_w, the
+thermalisation length, μ_k ± 20 %, t_contact and the sustained-contact rule. Every *variant* changes
+one choice and leaves the others at the scenario's values; each is run for N = 500, 1000 and 1600 and
+``SEEDS`` seeds through granframe's own sweep (:func:`granframe.workflow.run_sweep`, Dask), so the
+study is resumable: running it again skips the finished runs. The observables of every run are
+summarised (:mod:`granframe.paper.study_results`) into a table, a tornado figure per observable and
+a search for the setting closest to the paper's numbers, which is then run as well.
+
+SI units; the raw run files (H5MD) go to ``runs`` (not committed), the summary to ``out``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from pathlib import Path
+
+import attrs
+import numpy as np
+
+from ..config import load_config, to_dict
+from .scenarios import load_scenario, override
+
+SEEDS = (1, 2, 3, 4, 5)
+SIZES = (500, 1000, 1600)  #: N = 500: every observable; 1000 and 1600: time to rest and final 6 d_average/L
+FRAME_EVERY = 0.02  #: s between frames of the N = 500 runs (Fig. 6 at 1.18 and 2.56 s lies on this grid)
+SAMPLE_EVERY = 1e-3  #: s between observable samples (phase counts, energies)
+BYTES_PER_RUN = {500: 12e6, 1000: 4e6, 1600: 6e6}  #: upper estimates of the run files, for the disk check
+#: name of the wall-rule option that lets a sphere pressed against a wall keep its motion along it; the
+#: axis is run once a built-in wall rule has it (issue 9: being added to the physics by the lead)
+WALL_SLIDE_FIELD = "sustained_wall"
+WALL_SLIDE_VALUE = "slide"
+
+
+@attrs.frozen
+class Variant:
+    """One setting of the study: ``axis`` (the open choice), ``label`` (this setting) and the dotted
+    config overrides applied to the scenario (``boundary.rule`` is always given as a whole table)."""
+
+    axis: str
+    label: str
+    overrides: dict = attrs.field(factory=dict)
+
+
+def _scenario():
+    data = load_scenario("walls_friction")
+    cfg = load_config(data)
+    return data, cfg
+
+
+def wall_rule_table(cfg, **changes) -> dict:
+    """The scenario's wall rule as a config table, with ``changes``."""
+    return {**to_dict(cfg)["boundary"]["rule"], **changes}
+
+
+def variants(rms_500: float) -> list[Variant]:
+    """Every setting of the study, the scenario's own first. ``rms_500`` (m/s): the rms speed of the
+    calibrated N = 500 starts (for the variant that runs every N at that speed)."""
+    data, cfg = _scenario()
+    init, rule, sub = cfg.particles.initial, cfg.collision, cfg.substrate
+    vd_walls = {"type": "velocity_dependent", **{k: v for k, v in to_dict(cfg)["collision"].items() if k != "type"}}
+    out = [
+        Variant("paper scenario", "as in the scenario file"),
+        Variant("start", f"largest sphere speed {init.max_speed:g} m/s",
+                {"particles.initial.calibration": "sphere_max"}),
+        Variant("start", f"field arrow {init.max_speed / 2:g} m/s",
+                {"particles.initial.max_speed": init.max_speed / 2}),
+        Variant("start", f"field arrow {init.max_speed * 2:g} m/s",
+                {"particles.initial.max_speed": init.max_speed * 2}),
+        Variant("start", f"every N at the N = 500 rms speed {rms_500:.3g} m/s",
+                {"particles.initial.calibration": "rms_speed", "particles.initial.rms_speed": round(rms_500, 4)}),
+        Variant("rolling law", "(5/7) μ_r g", {"substrate.rolling_law": "force"}),
+        Variant("e0", f"{rule.e0 - 0.1:g}", {"collision.e0": round(rule.e0 - 0.1, 6)}),
+        Variant("e0", f"{(1 + rule.e0) / 2:g}", {"collision.e0": round((1 + rule.e0) / 2, 6)}),
+        Variant("v0", f"{rule.v0 / 2:.3g} m/s", {"collision.v0": rule.v0 / 2}),
+        Variant("v0", f"{rule.v0 * 2:.3g} m/s", {"collision.v0": rule.v0 * 2}),
+        Variant("β0", "−0.5", {"collision.beta0": -0.5}),
+        Variant("β0", "0.35 (Bizon et al.)", {"collision.beta0": 0.35}),
+        Variant("Walton μ", f"{rule.mu / 2:g}", {"collision.mu": rule.mu / 2}),
+        Variant("Walton μ", "0.5 (Bizon et al.)", {"collision.mu": 0.5}),
+        Variant("walls", "velocity-dependent (the pair rule)", {"boundary.rule": vd_walls}),
+        Variant("walls", "α_w = 0.8", {"boundary.rule.alpha": 0.8}),
+        Variant("walls", "α_w = 1", {"boundary.rule.alpha": 1.0}),
+        Variant("walls", "β_w = −1 (smooth)", {"boundary.rule.beta": -1.0}),
+        Variant("walls", "β_w = −0.5", {"boundary.rule.beta": -0.5}),
+        Variant("thermalisation", "100 collisions per sphere", {"particles.initial.collisions_per_particle": 100}),
+        Variant("thermalisation", "3000 collisions per sphere", {"particles.initial.collisions_per_particle": 3000}),
+        Variant("μ_k", f"{sub.mu_k * 0.8:.4g} (−20 %)", {"substrate.mu_k": round(sub.mu_k * 0.8, 6)}),
+        Variant("μ_k", f"{sub.mu_k * 1.2:.4g} (+20 %)", {"substrate.mu_k": round(sub.mu_k * 1.2, 6)}),
+        Variant("t_contact", f"{rule.t_contact / 10:g} s (pairs and walls)",
+                {"collision.t_contact": rule.t_contact / 10, "boundary.rule.t_contact": rule.t_contact / 10}),
+        Variant("t_contact", f"{rule.t_contact * 10:g} s (pairs and walls)",
+                {"collision.t_contact": rule.t_contact * 10, "boundary.rule.t_contact": rule.t_contact * 10}),
+    ]
+    if wall_slide_available():
+        out.append(Variant("sustained wall contact", "keeps its motion along the wall",
+                           {"collision." + WALL_SLIDE_FIELD: WALL_SLIDE_VALUE,
+                            "boundary.rule." + WALL_SLIDE_FIELD: WALL_SLIDE_VALUE}))
+    return out
+
+
+def combine(overrides: list[dict]) -> dict:
+    """One override dict from several variants of different axes; a whole ``boundary.rule`` table comes
+    first so that the other variants' ``boundary.rule.<key>`` entries apply to it."""
+    merged = {}
+    for o in overrides:
+        merged.update(o)
+    return dict(sorted(merged.items(), key=lambda kv: kv[0] != "boundary.rule"))
+
+
+def wall_slide_available() -> bool:
+    """True once the built-in collision rules have the wall-slide option (:data:`WALL_SLIDE_FIELD`)."""
+    from ..physics.collision import ConstantRestitution, VelocityDependentRestitution
+
+    return all(WALL_SLIDE_FIELD in attrs.fields_dict(c) for c in (ConstantRestitution, VelocityDependentRestitution))
+
+
+def calibrated_rms(n: int = 500, seeds=SEEDS) -> float:
+    """Mean rms speed (m/s) of the scenario's calibrated starts of ``n`` spheres."""
+    from ..workflow import build_state
+
+    data, _ = _scenario()
+    speeds = []
+    for seed in seeds:
+        s = build_state(load_config(override(data, n=n, seed=seed)))
+        speeds.append(math.sqrt(float(np.mean(np.sum(s.velocities**2, axis=1)))))
+    return float(np.mean(speeds))
+
+
+def sweep_data(points: list[Variant], seeds=SEEDS, sizes=SIZES) -> dict:
+    """The sweep file (config data with a [sweep] table) of ``points`` × ``sizes`` × ``seeds``."""
+    data, cfg = _scenario()
+    base = {k: v for k, v in data.items()}
+    base["boundary"] = {k: v for k, v in data["boundary"].items() if k not in ("alpha", "beta")}
+    base["output"] = {"every": FRAME_EVERY, "observables_every": SAMPLE_EVERY, "what": ["position", "velocity"],
+                      "checkpoint_every_events": 2_000_000}
+    walls = wall_rule_table(cfg)
+    rows = []
+    for v in points:
+        for n in sizes:
+            point = {"boundary.rule": walls, **v.overrides, "particles.n": n}
+            if n != 500:  # frames at the start and the end only; observables every 10 ms (t_rest, final 6d/L)
+                point["output.every"] = 1e3
+                point["output.observables_every"] = 10 * SAMPLE_EVERY
+            rows.append(point)
+    return {**base, "sweep": {"seeds": list(seeds), "points": rows}}
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{json.dumps(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return repr(value)
+
+
+def sweep_toml(data: dict) -> str:
+    """TOML text of a sweep file from :func:`sweep_data` (tables, then [sweep] with inline points)."""
+    lines = ["# The sensitivity study of granframe.paper.study (written by granframe reproduce --study). SI units."]
+
+    def table(prefix, tab):
+        scalars = {k: v for k, v in tab.items() if not isinstance(v, dict)}
+        subs = {k: v for k, v in tab.items() if isinstance(v, dict)}
+        if prefix:
+            lines.append(f"\n[{prefix}]")
+        lines.extend(f"{json.dumps(k) if '.' in k else k} = {_toml_value(v)}" for k, v in scalars.items())
+        for k, v in subs.items():
+            table(f"{prefix}.{k}" if prefix else k, v)
+
+    sweep = data["sweep"]
+    table("", {k: v for k, v in data.items() if k != "sweep"})
+    lines.append("\n[sweep]")
+    lines.append(f"seeds = {_toml_value(sweep['seeds'])}")
+    lines.append("points = [")
+    lines.extend(f"  {_toml_value(p)}," for p in sweep["points"])
+    lines.append("]")
+    return "\n".join(lines) + "\n"
+
+
+def check_disk(runs: Path, points: int, seeds: int, sizes=SIZES) -> float:
+    """Bytes the study's run files need at most; raises OSError if the disk holding ``runs`` has less."""
+    need = points * seeds * sum(BYTES_PER_RUN.get(n, max(BYTES_PER_RUN.values())) for n in sizes)
+    runs.mkdir(parents=True, exist_ok=True)
+    free = shutil.disk_usage(runs).free
+    if free < need:
+        raise OSError(f"the study needs up to {need / 1e9:.1f} GB for its run files in {str(runs)!r}, "
+                      f"but only {free / 1e9:.1f} GB are free: give --runs a folder on a larger disk")
+    return need
+
+
+def run(points: list[Variant], runs: Path, workers: int = 2, log=print, name: str = "study", seeds=SEEDS,
+        sizes=SIZES) -> dict:
+    """Run ``points`` (each for ``sizes`` and ``seeds``) as one sweep in ``runs/<name>``; returns the manifest."""
+    from ..workflow import run_sweep
+
+    folder = Path(runs) / name
+    need = check_disk(folder, len(points), len(seeds), sizes)
+    path = folder / "sweep.toml"
+    path.write_text(sweep_toml(sweep_data(points, seeds, sizes)))
+    (folder / "variants.json").write_text(json.dumps([attrs.asdict(v) for v in points], indent=1))
+    log(f"[study] {name}: {len(points)} settings × {len(sizes)} sizes × {len(seeds)} seeds into {folder} "
+        f"(at most {need / 1e9:.1f} GB)")
+    t0 = time.perf_counter()
+    result = run_sweep(path, folder / "runs", workers=workers, echo=None)
+    log(f"[study] {name}: {len(result.finished)} runs finished, {len(result.skipped)} already done, "
+        f"{len(result.failed)} failed, {time.perf_counter() - t0:.0f} s wall")
+    for run_name, error in result.failed.items():
+        log(f"[study] failed: {run_name}: {error}")
+    return json.loads((folder / "runs" / "sweep.json").read_text())
+
+
+def main(out, runs=None, workers: int = 2, log=print) -> dict:
+    """The whole study: the variants, their summary, the closest setting (run as well), into ``out``."""
+    from . import study_results as SR
+
+    out = Path(out)
+    runs = Path(runs) if runs is not None else Path(".granframe-study")
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    rms_500 = calibrated_rms()
+    points = variants(rms_500)
+    manifest = run(points, runs, workers, log)
+    rows = SR.summarise(runs / "study" / "runs", manifest, points, log)
+    closest = SR.closest_settings(rows, points)
+    best = closest["all"]["variants"]
+    combined = Variant("closest setting", "; ".join(f"{v.axis}: {v.label}" for v in best),
+                       combine([v.overrides for v in best]))
+    manifest2 = run([combined], runs, workers, log, name="closest")
+    rows += SR.summarise(runs / "closest" / "runs", manifest2, [combined], log)
+    wall = time.perf_counter() - t0
+    return SR.write(out, rows, points, closest, combined, rms_500, wall, log)

@@ -1,0 +1,374 @@
+"""The sensitivity study's results: what each run shows, the table and tornado figures, the closest setting.
+
+:func:`observe` reads one run file (H5MD: observables every ms, frames) and returns the study's
+observables; :func:`summarise` collects them for every finished run of a sweep (cached beside each
+run file); :func:`closest_settings` searches the settings (one variant per axis) whose effects, added
+in logarithm, come closest to the paper's numbers — a fit of the open choices to the paper, and said
+so; :func:`write` writes ``study/`` (runs.csv, summary.csv, summary.json, tornado_*.png) and
+:func:`section` renders the report's study section from summary.json. SI units.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis import dissipation_rate, velocity_field, wall_distance_stats
+from ..io.h5md import open_run, read_frames, read_observables, run_status
+from ..workflow import config_of_run
+from . import claims as C
+from .results import window_end
+from .runs import FIELD_CELLS, FIG6_TIMES
+
+
+#: (key, size N, label, unit, claim whose paper value and tolerance it is compared with, or None)
+OBSERVABLES = (
+    ("t_rest", 500, "t_rest, N = 500", "s", "C10a"),
+    ("t_rest", 1600, "t_rest, N = 1600", "s", "C10b"),
+    ("final_d", 500, "final 6d/L, N = 500", "", None),
+    ("final_d", 1000, "final 6d/L, N = 1000", "", None),
+    ("final_d", 1600, "final 6d/L, N = 1600", "", None),
+    ("slip_peak", 500, "n_slip peak time", "s", "C2"),
+    ("rate_peak", 500, "−dE/dt peak time", "s", None),
+    ("rate_ratio", 500, "−dE/dt peak / n_slip peak", "", "C3"),
+    ("window_end", 500, "end of n_slip > n_roll", "s", "C4"),
+    ("arrow_1", 500, f"Fig. 6 arrow at {FIG6_TIMES[1]:g} s", "m/s", "C14a"),
+    ("arrow_2", 500, f"Fig. 6 arrow at {FIG6_TIMES[2]:g} s", "m/s", "C14b"),
+    ("wall_pair", 500, "wall / pair loss per collision", "", None),
+    ("sustained", 500, "sustained contacts per run", "", None),
+    ("sustained_energy", 500, "energy of sustained contacts / E0", "", None),
+)
+#: targets of the joint search: every observable with a paper value, and the pair the issue asks about
+TARGETS = {"all": [o for o in OBSERVABLES if o[4]],
+           "t_rest and Fig. 6": [o for o in OBSERVABLES if o[4] in ("C10a", "C10b", "C14a", "C14b")]}
+CLAIMS = {c.id: c for c in C.CLAIMS}
+#: event and ledger columns of sustained contacts, read if the engine records them (issue 9: asked of the lead)
+SUSTAINED_EVENTS = ("events/pair_sustained", "events/wall_sustained")
+SUSTAINED_ENERGY = ("energy/pair_sustained", "energy/wall_sustained")
+
+
+#: s, the logarithmic grid (10 points per decade) on which each run's −d⟨e⟩/dt is taken; a setting's
+#: −dE/dt peak is the maximum of its seed-mean curve, as in the reproduction's C3
+RATE_GRID = np.geomspace(1e-3, 10.0, 41)
+
+
+def rate_curve(t, e, n, m) -> list:
+    """−d⟨e⟩/dt (m²/s³, ⟨e⟩ = E/(N m)) between consecutive times of RATE_GRID, from the energy samples
+    ``e`` (J) at times ``t`` of ``n`` spheres of mass ``m``; 0 after the run's last sample."""
+    grid = RATE_GRID[RATE_GRID <= t[-1]]
+    per_mass = np.interp(grid, t, e) / (n * m)
+    _, rate = dissipation_rate(grid, per_mass)
+    out = np.zeros(RATE_GRID.size - 1)
+    out[: rate.size] = rate
+    return out.tolist()
+
+
+def observe(path) -> dict:
+    """The study's observables of one finished run file (see :data:`OBSERVABLES`)."""
+    cfg = config_of_run(path)
+    size, n, d = tuple(cfg.boundary.size), cfg.particles.n, cfg.particles.diameter
+    obs = read_observables(path)
+    frames = read_frames(path)
+    with open_run(path) as f:
+        final_time = float(f.attrs["final_time"])
+        reason = f.attrs["stop_reason"]
+        reason = reason.decode() if isinstance(reason, bytes) else str(reason)
+    t, slip, roll, e = obs["time"], obs["phase/slip"], obs["phase/roll"], obs["energy/kinetic"]
+    mass = float(frames["mass"][0])
+    pos = frames["position"][-1][:, :2]
+    out = {"n": n, "t_rest": final_time if reason in ("all_rest", "energy") else float("nan"),
+           "final_d": wall_distance_stats(pos, size, d)[0], "e0": float(e[0]),
+           "rms0": float(np.sqrt(np.mean(np.sum(frames["velocity"][0][:, :2] ** 2, axis=1)))),
+           "slip_peak": float(t[int(np.argmax(slip))]), "rate_curve": rate_curve(t, e, n, mass),
+           "events": int(sum(obs[k][-1] for k in obs if k.startswith("events/")))}
+    out["window_end"] = window_end(t, slip, roll)
+    for j, ts in ((1, FIG6_TIMES[1]), (2, FIG6_TIMES[2])):
+        near = np.flatnonzero(np.abs(frames["time"] - ts) < 1e-6)
+        if near.size:
+            f = velocity_field(frames["position"][near[0]][:, :2], frames["velocity"][near[0]][:, :2], size,
+                               FIELD_CELLS)
+            out[f"arrow_{j}"] = float(np.nanmax(np.hypot(f["vx"], f["vy"])))
+        else:  # at rest before ts (0), or no frames on that grid (N ≠ 500: not measured)
+            out[f"arrow_{j}"] = 0.0 if final_time < ts and frames["time"].size > 2 else float("nan")
+    pair_e, wall_e = obs["energy/pair_collisions"][-1], obs["energy/wall_collisions"][-1]
+    pairs, walls = obs["events/pair"][-1], obs["events/wall"][-1]
+    out["wall_pair"] = float((wall_e / walls) / (pair_e / (2 * pairs))) if pairs and walls and pair_e else float("nan")
+    have = all(k in obs for k in SUSTAINED_EVENTS + SUSTAINED_ENERGY)
+    out["sustained"] = float(sum(obs[k][-1] for k in SUSTAINED_EVENTS)) if have else float("nan")
+    out["sustained_energy"] = float(sum(obs[k][-1] for k in SUSTAINED_ENERGY)) / out["e0"] if have else float("nan")
+    return out
+
+
+def summarise(folder, manifest, points, log=print) -> list[dict]:
+    """One row per finished run of a sweep: variant (axis, label), N, seed and :func:`observe`'s values.
+    Each run's values are cached in ``<run>.study.json`` (so a resumed study reads finished runs once)."""
+    folder = Path(folder)
+    rows, missing = [], 0
+    sizes = sorted({r["params"]["particles.n"] for r in manifest["runs"]})
+    for r in manifest["runs"]:
+        path = folder / r["file"]
+        if run_status(path) != "finished":
+            missing += 1
+            continue
+        cache = path.with_suffix(".study.json")
+        if cache.exists() and cache.stat().st_mtime >= path.stat().st_mtime:
+            values = json.loads(cache.read_text())
+        else:
+            values = observe(path)
+            cache.write_text(json.dumps(values))
+        v = points[r["point"] // len(sizes)]
+        rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"], **values})
+    if missing:
+        log(f"[study] {missing} runs of {folder} are not finished and are left out")
+    return rows
+
+
+def _stats(rows, axis, label, key, n):
+    """(seed mean, standard deviation, count) of observable ``key`` of a setting at N = ``n``; the −dE/dt
+    peak time is that of the seed-mean rate curve (spread: of the seeds' own peaks), and its ratio to the
+    seed-mean n_slip peak time."""
+    if key in ("rate_peak", "rate_ratio"):
+        curves = np.array([r["rate_curve"] for r in rows if r["axis"] == axis and r["label"] == label
+                           and r["n"] == n and "rate_curve" in r])
+        if not curves.size:
+            return float("nan"), float("nan"), 0
+        mid = np.sqrt(RATE_GRID[1:] * RATE_GRID[:-1])
+        peak = float(mid[int(np.argmax(curves.mean(axis=0)))])
+        spread = float(np.std(mid[np.argmax(curves, axis=1)]))
+        if key == "rate_peak":
+            return peak, spread, len(curves)
+        slip = _stats(rows, axis, label, "slip_peak", n)[0]
+        return peak / slip, spread / slip, len(curves)
+    v = np.array([r[key] for r in rows if r["axis"] == axis and r["label"] == label and r["n"] == n
+                  and key in r], dtype=float)
+    v = v[np.isfinite(v)]
+    return (float(v.mean()), float(v.std()), int(v.size)) if v.size else (float("nan"), float("nan"), 0)
+
+
+def summary_table(rows, points) -> list[dict]:
+    """Seed mean, standard deviation and count of every observable for every setting."""
+    out = []
+    for axis, label in [(p.axis, p.label) for p in points] + _extra_points(rows, points):
+        entry = {"axis": axis, "label": label}
+        for key, n, *_ in OBSERVABLES:
+            entry[f"{key}@{n}"] = _stats(rows, axis, label, key, n)
+        out.append(entry)
+    return out
+
+
+def _extra_points(rows, points):
+    known = {(p.axis, p.label) for p in points}
+    return sorted({(r["axis"], r["label"]) for r in rows} - known)
+
+
+def _log_target(claim):
+    tol = claim.tolerance
+    width = math.log(tol.factor) if tol.factor else math.log1p(tol.relative)
+    return math.log(claim.paper), width
+
+
+def closest_settings(rows, points) -> dict:
+    """For each target set of :data:`TARGETS`: the setting (one variant per axis, or the scenario's value)
+    whose predicted observables come closest to the paper's, predicting each as the scenario's seed mean
+    times the product of the variants' ratios to it (effects added in logarithm). The distance is the rms
+    over targets of log(predicted/paper) / log(1 + tolerance). This fits the open choices to the paper's
+    numbers, within the ranges the study spans."""
+    base_key = ("paper scenario", points[0].label)
+    axes = {}
+    for p in points[1:]:
+        axes.setdefault(p.axis, []).append(p)
+    out = {}
+    for name, targets in TARGETS.items():
+        targets = [t for t in targets if np.isfinite(_stats(rows, *base_key, t[0], t[1])[0])]
+        keys = [(k, n) for k, n, *_ in targets]
+        base = np.array([_stats(rows, *base_key, k, n)[0] for k, n in keys])
+        goal = np.array([_log_target(CLAIMS[t[4]]) for t in targets])
+        total = np.log(np.clip(base, 1e-12, None))[None, :]
+        choice = np.zeros((1, 0), dtype=int)
+        names = list(axes)
+        for axis in names:
+            eff = [np.zeros(len(keys))]
+            for v in axes[axis]:
+                m = np.array([_stats(rows, v.axis, v.label, k, n)[0] for k, n in keys])
+                d = np.log(np.clip(m, 1e-12, None)) - np.log(np.clip(base, 1e-12, None))
+                eff.append(np.where(np.isfinite(d), d, 0.0))
+            eff = np.array(eff)
+            total = (total[:, None, :] + eff[None, :, :]).reshape(-1, len(keys))
+            choice = np.concatenate([np.repeat(choice, len(eff), axis=0),
+                                     np.tile(np.arange(len(eff)), choice.shape[0])[:, None]], axis=1)
+        z = (total - goal[:, 0]) / goal[:, 1]
+        dist = np.sqrt(np.mean(z**2, axis=1))
+        best = int(np.argmin(dist))
+        chosen = [axes[a][c - 1] for a, c in zip(names, choice[best]) if c > 0]
+        out[name] = {"variants": chosen, "distance": float(dist[best]),
+                     "base_distance": float(np.sqrt(np.mean(((np.log(base) - goal[:, 0]) / goal[:, 1]) ** 2))),
+                     "predicted": {f"{k}@{n}": float(np.exp(x)) for (k, n), x in zip(keys, total[best])},
+                     "targets": [t[4] for t in targets]}
+    return out
+
+
+def verdicts(rows, axis, label) -> dict:
+    """The claims' tolerances applied to a setting's measured observables (reproduced or not, with the
+    measured seed mean ± std)."""
+    out = {}
+    for key, n, _, unit, cid in OBSERVABLES:
+        if cid is None:
+            continue
+        mean, std, count = _stats(rows, axis, label, key, n)
+        claim = CLAIMS[cid]
+        ok = count > 0 and claim.tolerance.allows(claim.paper, mean, std)
+        out[cid] = {"paper": claim.paper, "mean": mean, "std": std, "unit": unit,
+                    "verdict": C.REPRODUCED if ok else "outside tolerance"}
+    return out
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def tornado(rows, points, key, n, label, unit, cid, path) -> None:
+    """One row per axis: the seed means of its variants (dots, labelled) and their span (bar) around the
+    scenario's value (solid line, band ± 1 σ over seeds); the paper's value dashed."""
+    plt = _plt()
+    base, spread, _ = _stats(rows, "paper scenario", points[0].label, key, n)
+    axes = {}
+    for p in points[1:]:
+        axes.setdefault(p.axis, []).append(p)
+    spans = []
+    for axis, vs in axes.items():
+        vals = [(_stats(rows, v.axis, v.label, key, n)[0], v.label) for v in vs]
+        vals = [(m, lab) for m, lab in vals if np.isfinite(m)]
+        if vals:
+            spans.append((max(abs(m - base) for m, _ in vals), axis, vals))
+    spans.sort()
+    fig, ax = plt.subplots(figsize=(8.5, 0.45 * len(spans) + 1.6))
+    for y, (_, axis, vals) in enumerate(spans):
+        lo, hi = min(min(m for m, _ in vals), base), max(max(m for m, _ in vals), base)
+        ax.barh(y, hi - lo, left=lo, height=0.5, color="tab:blue", alpha=0.3)
+        for m, lab in vals:
+            ax.plot(m, y, "o", color="tab:blue", ms=4)
+            ax.annotate(lab, (m, y), xytext=(0, 6), textcoords="offset points", fontsize=6, ha="center")
+    ax.axvline(base, color="k", lw=1)
+    if np.isfinite(spread):
+        ax.axvspan(base - spread, base + spread, color="0.85", zorder=0)
+    if cid:
+        ax.axvline(CLAIMS[cid].paper, color="tab:red", ls="--", lw=1, label=f"paper {CLAIMS[cid].paper:g} {unit}")
+        ax.legend(fontsize=7, loc="lower right")
+    ax.set_yticks(range(len(spans)), [s[1] for s in spans], fontsize=8)
+    ax.set_xlabel(f"{label} ({unit})" if unit else label)
+    ax.set_title(f"{label}: scenario {base:.3g} ± {spread:.2g} (grey: ± 1 σ over seeds)", fontsize=9)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dict:
+    """study/runs.csv, summary.csv, summary.json and the tornado figures under ``out``; returns the summary."""
+    folder = Path(out) / "study"
+    folder.mkdir(parents=True, exist_ok=True)
+    fixed = {"axis", "label", "seed", "run", "n", "rate_curve"}
+    cols = ["axis", "label", "seed", "run", "n"] + sorted({k for r in rows for k in r} - fixed)
+    with open(folder / "runs.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    table = summary_table(rows, points)
+    with open(folder / "summary.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["axis", "setting"] + [f"{lab} mean" for _, _, lab, _, _ in OBSERVABLES]
+                   + [f"{lab} std" for _, _, lab, _, _ in OBSERVABLES])
+        for e in table:
+            vals = [e[f"{k}@{n}"] for k, n, *_ in OBSERVABLES]
+            w.writerow([e["axis"], e["label"]] + [v[0] for v in vals] + [v[1] for v in vals])
+    figures = []
+    for key, n, label, unit, cid in OBSERVABLES:
+        if not np.isfinite(_stats(rows, points[0].axis, points[0].label, key, n)[0]):
+            continue
+        name = f"tornado_{key}_{n}.png"
+        tornado(rows, points, key, n, label, unit, cid, folder / name)
+        figures.append((name, label))
+    summary = {"table": table, "observables": [list(o) for o in OBSERVABLES], "figures": figures, "wall": wall,
+               "rms_500": rms_500, "runs": len(rows),
+               "closest": {k: {**v, "variants": [[p.axis, p.label] for p in v["variants"]]}
+                           for k, v in closest.items()},
+               "combined": {"label": combined.label, "overrides": combined.overrides,
+                            "verdicts": verdicts(rows, combined.axis, combined.label)},
+               "base_verdicts": verdicts(rows, "paper scenario", points[0].label)}
+    (folder / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    log(f"[study] wrote {folder} ({len(rows)} runs, {len(figures)} tornado figures, {wall:.0f} s wall)")
+    return summary
+
+
+def _fmt(v) -> str:
+    mean, std, count = v
+    if not count:
+        return "—"
+    return f"{mean:.3g} ± {std:.2g}"
+
+
+def _effects(summary) -> list[str]:
+    """For each observable the two axes that move it most (largest |variant − scenario| / scenario)."""
+    table = summary["table"]
+    base = table[0]
+    lines = []
+    for key, n, label, unit, cid in summary["observables"]:
+        b = base[f"{key}@{n}"][0]
+        if not (b and np.isfinite(b)):
+            continue
+        moves = {}
+        for e in table[1:]:
+            if e["axis"] == "closest setting":
+                continue
+            m = e[f"{key}@{n}"][0]
+            if np.isfinite(m):
+                d = (m - b) / abs(b)
+                if abs(d) > abs(moves.get(e["axis"], (0, ""))[0]):
+                    moves[e["axis"]] = (d, e["label"])
+        top = sorted(moves.items(), key=lambda kv: -abs(kv[1][0]))[:2]
+        lines.append(f"- {label}: scenario {b:.3g} {unit}; moved most by "
+                     + "; ".join(f"{axis} ({lab}: {d:+.0%})" for axis, (d, lab) in top))
+    return lines
+
+
+def section(summary, prefix="study/") -> str:
+    """The report's study section (Markdown) from summary.json."""
+    obs = summary["observables"]
+    head = "| axis | setting | " + " | ".join(o[2] for o in obs) + " |"
+    lines = [head, "|" + "---|" * (len(obs) + 2)]
+    for e in summary["table"]:
+        lines.append(f"| {e['axis']} | {e['label']} | " + " | ".join(_fmt(e[f'{k}@{n}']) for k, n, *_ in obs) + " |")
+    parts = ["Seed means ± standard deviations over the seeds of each setting (" + str(summary["runs"])
+             + f" runs in {summary['wall'] / 60:.0f} min wall). Sustained contacts appear as soon as the engine "
+             "counts them (— until then).", "", "\n".join(lines), "", "#### Which choice moves what", "",
+             *_effects(summary), ""]
+    for name, data in summary["closest"].items():
+        chosen = "; ".join(f"{a}: {lab}" for a, lab in data["variants"]) or "the scenario itself"
+        pred = ", ".join(f"{k.split('@')[0]} (N = {k.split('@')[1]}) {v:.3g}" for k, v in data["predicted"].items())
+        parts.append(f"- Closest to the paper's {name} targets ({', '.join(data['targets'])}): {chosen}; "
+                     f"predicted {pred}; distance {data['distance']:.2f} (scenario {data['base_distance']:.2f}; "
+                     "1 = every target at the edge of its tolerance). This is a fit of the open choices to the "
+                     "paper's numbers within the study's ranges.")
+    comb = summary["combined"]
+    parts += ["", f"#### The closest setting, run ({comb['label']})", "",
+              "| claim | paper | scenario | closest setting | verdict (closest) |", "|---|---|---|---|---|"]
+    for cid, v in comb["verdicts"].items():
+        b = summary["base_verdicts"][cid]
+        parts.append(f"| {cid} | {v['paper']:g} {v['unit']} | {b['mean']:.3g} ± {b['std']:.2g} | "
+                     f"{v['mean']:.3g} ± {v['std']:.2g} | {v['verdict']} |")
+    parts += [""] + [f"![{label}]({prefix}{name})" for name, label in summary["figures"]]
+    return "\n".join(parts)
+
+
+def load_summary(out) -> dict | None:
+    """summary.json of the study under ``out`` (None if the study has not been run)."""
+    path = Path(out) / "study" / "summary.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
