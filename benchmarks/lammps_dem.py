@@ -169,3 +169,52 @@ class DEM:
 
     def close(self):
         self.lmp.close()
+
+
+def two_sphere_impact(b, mu, e, *, speed=0.5, dt=2e-7, duration=0.08, radius=0.0025, mu_k=0.232, e_mod=STEEL_E):
+    """A sphere rolling at ``speed`` along x hits a resting one whose centre is offset by ``b`` (m), in the
+    DEM and in granframe (restitution ``e``, sphere friction ``mu``: smooth ``ConstantRestitution`` for
+    μ = 0, else Walton's Coulomb-capped rule with the same μ), both on a floor with kinetic friction
+    ``mu_k`` and no rolling resistance. Returns the DEM's final (v, ω) (N, 3), its energies and slip
+    speeds, granframe's final state, its start and final energy and event counts, ``duration`` s later.
+    """
+    import granframe as gf
+
+    a = radius
+    x2 = math.sqrt((2 * a) ** 2 - b**2) + 1e-3  # 1 mm before contact
+    d = DEM([(0.0, 0.0), (x2, b)], a, e_mod=e_mod, dt=dt, e_pair=0.9, mu_pair=mu, mu_floor=mu_k)
+    d.set_motion([(speed, 0.0), (0.0, 0.0)], [(0.0, speed / a), (0.0, 0.0)])
+    d.run(duration)
+    _, v, w = d.state()
+    out = {"v": v, "w": w, "energies": d.energies(), "slip": d.slip_speeds()}
+    d.close()
+    start = gf.State([(0.5, 0.5), (0.5 + x2, 0.5 + b)], [(speed, 0.0), (0.0, 0.0)],
+                     [(0.0, speed / a), (0.0, 0.0)], radius=a)
+    rule = (gf.ConstantRestitution(e, -1.0) if mu == 0 else
+            gf.VelocityDependentRestitution(e0=e, v0=1e-9, beta0=1.0, mu=mu))  # α = e at every impact speed
+    sim = gf.Simulation(start, rule, gf.RollingKineticFriction(mu_r=0.0, mu_k=mu_k), gf.Walls((1.0, 1.0)))
+    out["e0"] = sim.ledger["kinetic"]
+    sim.run(until=duration)
+    out.update(model=sim.state, model_energy=sim.ledger["kinetic"], events=sim.event_counts)
+    return out
+
+
+def measured_restitution(e_mod=STEEL_E, dt=2e-7, speed=0.5, wall=False, e=0.9, radius=0.0025):
+    """The DEM's actual normal restitution at this stiffness and time step (requested ``e``).
+
+    A non-spinning sphere slides on a frictionless floor head-on into a resting sphere (or a wall)
+    at ``speed`` m/s; the ratio of separation to approach speed. LAMMPS's ``coeff_restitution``
+    damping gives ``e`` for Hertz contacts up to the O((dt/t_c)²) integration error.
+    """
+    a = radius
+    if wall:
+        d = DEM([(a + 1e-4, 0.05)], a, e_mod=e_mod, dt=dt, mu_floor=0.0, e_wall=e, walls=(0.1, 0.1))
+        d.set_motion([(-speed, 0.0)], [(0.0, 0.0)])
+    else:
+        d = DEM([(0.0, 0.0), (2 * a + 1e-4, 0.0)], a, e_mod=e_mod, dt=dt, e_pair=e, mu_floor=0.0)
+        d.set_motion([(speed, 0.0), (0.0, 0.0)], [(0.0, 0.0), (0.0, 0.0)])
+    d.run(1e-4 / speed + 20 * hertz_contact_time(STEEL_DENSITY * 4 / 3 * math.pi * a**3 / (1 if wall else 2),
+                                                  a / (1 if wall else 2), speed, e_mod))
+    _, v, _ = d.state()
+    d.close()
+    return float(v[0, 0] / speed) if wall else float((v[1, 0] - v[0, 0]) / speed)

@@ -57,37 +57,16 @@ RUN = 0.08  #: s: the collision at ~2 ms, both spheres roll again after ≤ 0.06
 
 @pytest.fixture(scope="module")
 def dem_restitution():
-    """The DEM's normal restitution at time step DT: frictionless floor, non-spinning head-on impact."""
-    d = lammps_dem.DEM([(0.0, 0.0), (2 * A + 1e-4, 0.0)], A, dt=DT, e_pair=0.9, mu_pair=0.0, mu_floor=0.0)
-    d.set_motion([(V0, 0.0), (0.0, 0.0)], [(0.0, 0.0), (0.0, 0.0)])
-    d.run(1e-3)
-    _, v, _ = d.state()
-    d.close()
-    e = (v[1, 0] - v[0, 0]) / V0
+    """The DEM's normal restitution at time step DT (frictionless head-on impact at V0)."""
+    e = lammps_dem.measured_restitution(dt=DT, speed=V0)
     assert 0.9 < e < 0.901  # LAMMPS's coeff_restitution, up to the O(dt²) integration error
     return e
 
 
 def two_spheres(b, mu, e):
-    """DEM and granframe final states for a sphere rolling at V0 along x towards a resting one offset by b."""
-    x2 = np.sqrt((2 * A) ** 2 - b**2) + 1e-3  # 1 mm before contact
-    d = lammps_dem.DEM([(0.0, 0.0), (x2, b)], A, dt=DT, e_pair=0.9, mu_pair=mu, mu_floor=MU_K)
-    d.set_motion([(V0, 0.0), (0.0, 0.0)], [(0.0, V0 / A), (0.0, 0.0)])
-    d.run(RUN)
-    _, v, w = d.state()
-    energies = d.energies()
-    slip = d.slip_speeds()
-    d.close()
-    start = gf.State([(0.5, 0.5), (0.5 + x2, 0.5 + b)], [(V0, 0.0), (0.0, 0.0)], [(0.0, V0 / A), (0.0, 0.0)],
-                     radius=A)
-    rule = (gf.ConstantRestitution(e, -1.0) if mu == 0 else
-            gf.VelocityDependentRestitution(e0=e, v0=1e-9, beta0=1.0, mu=mu))  # α = e at every impact speed
-    sim = gf.Simulation(start, rule, gf.RollingKineticFriction(mu_r=0.0, mu_k=MU_K), gf.Walls((1.0, 1.0)))
-    e0 = sim.ledger["kinetic"]
-    sim.run(until=RUN)
-    assert sim.event_counts["pair"] == 1 and sim.event_counts["slip_end"] == 2
-    return {"v": v, "w": w, "energies": energies, "slip": slip, "model": sim.state, "e0": e0,
-            "model_energy": sim.ledger["kinetic"]}
+    r = lammps_dem.two_sphere_impact(b, mu, e, speed=V0, dt=DT, duration=RUN, radius=A, mu_k=MU_K)
+    assert r["events"]["pair"] == 1 and r["events"]["slip_end"] == 2
+    return r
 
 
 def test_head_on_smooth_rolling_impact(dem_restitution):
