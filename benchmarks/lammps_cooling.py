@@ -79,6 +79,17 @@ def rest_times(times, energy):
     return out
 
 
+def table_row(name, res, t_end, rests):
+    """One Markdown row of the cooling table; appends the run's t_rest(1e-6) to ``rests``."""
+    tr = rest_times(res["t"], res["E"])
+    rests.append(tr[EPS_REST[-1]])
+    k = int(round(t_end / 3 / SAMPLE))
+    peak = int(np.argmax(res["nslip"]))
+    return (f"| {name} | {res['E'][k] / res['E'][0]:.3e} | {int(res['nslip'][peak])} | {float(res['t'][peak]):.2f} | "
+            f"{tr[EPS_REST[0]]:.2f} | {tr[EPS_REST[1]]:.2f} | {res.get('t_all_rest', math.nan):.3f} | "
+            f"{res['wall_s']:.1f} |")
+
+
 def run_granframe(pos, vel, spins, size, mu_roll, e_pair, e_wall, t_end):
     """Sampled E(t), n_slip(t) of granframe; also its exact time to rest (s) and the wall time."""
     state = gf.State(pos, vel, spins, radius=RADIUS)
@@ -133,7 +144,8 @@ def two_sphere_section(lines):
               "A sphere rolling at v0 = 0.5 m/s hits a resting one; E = 200 GPa, ν = 0.3, floor μ_k = 0.232, "
               "no rolling resistance. The DEM's restitution is measured first at each time step "
               "(frictionless head-on impact) and given to granframe.", "",
-              "| case | dt (s) | DEM e | DEM v1/v0, v2/v0 | closed form | max abs diff / v0 |", "|---|---|---|---|---|---|"]
+              "| case | dt (s) | DEM e | DEM v1/v0, v2/v0 | closed form | max abs diff / v0 |",
+              "|---|---|---|---|---|---|"]
     print("two spheres: head-on, smooth")
     for dt in (2e-7, 1e-7):
         e = dem.measured_restitution(dt=dt, speed=0.5)
@@ -196,7 +208,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=50)
     ap.add_argument("--rms", type=float, default=0.4, help="rms start speed, m/s")
-    ap.add_argument("--mu-roll", type=float, default=0.0035, help="rolling resistance coefficient (torque law); 0.0035 gives the paper's deceleration 0.0245 m/s²")
+    ap.add_argument("--mu-roll", type=float, default=0.0035,
+                    help="rolling resistance coefficient (torque law); 0.0035 gives the paper's 0.0245 m/s²")
     ap.add_argument("--t-end", type=float, default=3.5, help="s")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
@@ -221,8 +234,7 @@ def main(argv=None):
     two_sphere_section(lines)
 
     pos, vel, spins = start_state(args.n, size, args.rms, args.seed)
-    results = {}
-    rows = []
+    results, rows, rests = {}, [], {"DEM": [], "granframe": [], "ensemble": []}
     for e_mod, dt in resolutions:
         e_pair = dem.measured_restitution(e_mod, dt, speed=args.rms)
         e_wall = dem.measured_restitution(e_mod, dt, speed=args.rms, wall=True)
@@ -230,15 +242,11 @@ def main(argv=None):
         g = run_granframe(pos, vel, spins, size, args.mu_roll, e_pair, e_wall, t_end)
         label = f"DEM E={e_mod:.0e} dt={dt:.1e}"
         results[label] = r
-        results[f"granframe (e={e_pair:.5f})"] = g
-        for name, res in ((label, r), (f"granframe, e_p={e_pair:.5f} e_w={e_wall:.5f}", g)):
-            tr = rest_times(res["t"], res["E"])
-            k1 = int(round(t_end / 3 / SAMPLE))
-            rows.append(f"| {name} | {res['E'][k1] / res['E'][0]:.3e} | {int(res['nslip'].max())} | "
-                        f"{float(res['t'][int(np.argmax(res['nslip']))]):.2f} | {tr[1e-3]:.2f} | {tr[1e-6]:.2f} | "
-                        f"{res.get('t_all_rest', math.nan):.3f} | {res['wall_s']:.0f} |")
-            print(rows[-1])
-    # the chaotic spread: granframe from starts whose velocities are perturbed by 1e-4 of themselves (the
+        results[f"granframe, e_p={e_pair:.5f} e_w={e_wall:.5f}"] = g
+        rows += [table_row(label, r, t_end, rests["DEM"]),
+                 table_row(f"granframe, e_p={e_pair:.5f} e_w={e_wall:.5f}", g, t_end, rests["granframe"])]
+        print(rows[-2], rows[-1], sep="\n")
+    # the chaotic spread: granframe from starts whose velocities are perturbed by PERTURB of themselves (the
     # size of the DEM–model difference per collision), restitution of the stiffest DEM run
     rng = np.random.default_rng(12345)
     for k in range(1, 4 if args.quick else 6):
@@ -246,24 +254,28 @@ def main(argv=None):
         g = run_granframe(pos, vel + dv, spins + np.column_stack((-dv[:, 1], dv[:, 0])) / RADIUS, size,
                           args.mu_roll, e_pair, e_wall, t_end)
         results[f"granframe, perturbed #{k}"] = g
-        tr = rest_times(g["t"], g["E"])
-        k1 = int(round(t_end / 3 / SAMPLE))
-        rows.append(f"| granframe, start velocities perturbed by {PERTURB:g}, #{k} | {g['E'][k1] / g['E'][0]:.3e} | "
-                    f"{int(g['nslip'].max())} | {float(g['t'][int(np.argmax(g['nslip']))]):.2f} | {tr[1e-3]:.2f} | "
-                    f"{tr[1e-6]:.2f} | {g['t_all_rest']:.3f} | {g['wall_s']:.1f} |")
+        rows.append(table_row(f"granframe, start velocities perturbed by {PERTURB:g}, #{k}", g, t_end,
+                              rests["ensemble"]))
         print(rows[-1])
     files = plot(results, fig_dir)
     vert = max(float(np.max(r["vertical"] / r["E"][0])) for r in results.values() if "vertical" in r)
     lines += ["## Cooling run", "",
               f"N = {args.n} spheres (a = {RADIUS} m) in a {size} m × {size} m box with walls (area fraction "
               f"{args.n * math.pi * RADIUS**2 / size**2:.3f}), seed {args.seed}, rms start speed {args.rms} m/s, all "
-              f"rolling; smooth contacts (restitution {E_REQ} requested, measured per resolution); floor μ_k = {MU_K}, "
+              f"rolling; smooth contacts (restitution {E_REQ} requested, measured per resolution); "
+              f"floor μ_k = {MU_K}, "
               f"rolling torque μ_roll m g a with μ_roll = {args.mu_roll} (granframe: `rolling_law = \"force\"`, "
               f"deceleration {args.mu_roll * dem.G / 1.4:.4f} m/s²). Samples every {SAMPLE} s up to {t_end} s. "
               f"The DEM's vertical kinetic energy (bouncing, vertical spin) stays below {vert:.1e} E0.", "",
               f"| run | E({t_end / 3:.2f} s)/E0 | max n_slip | at t (s) | t_rest(E/E0 < 1e-3) s | t_rest(1e-6) s | "
               "granframe exact t_rest s | wall time s |", "|---|---|---|---|---|---|---|---|", *rows, "",
-              *[f"![{f.stem}](cross-validation/{f.name})" for f in files], ""]
+              *[f"![{f.stem}](cross-validation/{f.name})" for f in files], "",
+              "Time to rest (E/E0 < 1e-6), range over the runs of each kind: "
+              f"DEM {min(rests['DEM']):.2f}–{max(rests['DEM']):.2f} s ({len(rests['DEM'])} resolutions), granframe "
+              f"with each DEM's restitution {min(rests['granframe']):.2f}–{max(rests['granframe']):.2f} s, granframe "
+              f"from the {len(rests['ensemble'])} perturbed starts {min(rests['ensemble']):.2f}–"
+              f"{max(rests['ensemble']):.2f} s. DEM − granframe at equal resolution: "
+              + ", ".join(f"{d - g:+.2f} s" for d, g in zip(rests["DEM"], rests["granframe"])) + ".", ""]
     md = out_dir / "cross-validation.md"
     md.write_text("\n".join(lines) + "\n")
     print("wrote", md)
