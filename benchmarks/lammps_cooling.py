@@ -138,22 +138,41 @@ def run_dem(pos, vel, spins, size, mu_roll, e_mod, dt, t_end):
             "wall_s": wall}
 
 
+def expected_residuals(lines, resolutions, speed):
+    """What separates the DEM from the hard-sphere model, with the time scales of these runs."""
+    m = dem.STEEL_DENSITY * 4 / 3 * math.pi * RADIUS**3
+    t_slip = 2 * speed / (7 * MU_K * dem.G)
+    scales = ", ".join(f"E = {e:.0e} Pa: t_c = {dem.hertz_contact_time(m / 2, RADIUS / 2, speed, e):.1e} s "
+                       f"(t_c/t_s = {dem.hertz_contact_time(m / 2, RADIUS / 2, speed, e) / t_slip:.1e})"
+                       for e in sorted({e for e, _ in resolutions} | {dem.STEEL_E}))
+    lines += ["## What to expect", "",
+              "The hard-sphere model is the limit of instantaneous contacts. Pair contacts last t_c (Hertz, at "
+              f"{speed} m/s impact speed), slips after a collision last t_s = 2|u0|/(7 μ_k g) = {t_slip:.3f} s for "
+              f"|u0| = {speed} m/s: {scales}. The DEM therefore differs from the model by O(t_c/t_s) through the "
+              "floor friction acting during a contact (seen in the smooth head-on case, where the residual shrinks "
+              "with the stiffness), by its own restitution at a finite dt (O((dt/t_c)²); measured and handed to "
+              "granframe), and, with sphere–sphere friction, by what no stiffness removes: the DEM's frictional "
+              "impulse is not exactly Walton's instantaneous Coulomb impulse (the oblique cases: the residual does "
+              "not shrink with E or dt, see the convergence table), and the DEM keeps the vertical spin the "
+              "projected model drops.", ""]
+
+
 def two_sphere_section(lines):
     """Head-on smooth and oblique frictional impacts (the CI cases, plus more impact parameters)."""
     lines += ["## Two spheres", "",
               "A sphere rolling at v0 = 0.5 m/s hits a resting one; E = 200 GPa, ν = 0.3, floor μ_k = 0.232, "
               "no rolling resistance. The DEM's restitution is measured first at each time step "
               "(frictionless head-on impact) and given to granframe.", "",
-              "| case | dt (s) | DEM e | DEM v1/v0, v2/v0 | closed form | max abs diff / v0 |",
-              "|---|---|---|---|---|---|"]
+              "| case | E (Pa) | dt (s) | DEM e | DEM v1/v0, v2/v0 | closed form | max abs diff / v0 |",
+              "|---|---|---|---|---|---|---|"]
     print("two spheres: head-on, smooth")
-    for dt in (2e-7, 1e-7):
-        e = dem.measured_restitution(dt=dt, speed=0.5)
-        r = dem.two_sphere_impact(0.0, 0.0, e, dt=dt)
+    for e_mod, dt in ((2e10, 5e-7), (2e11, 2e-7), (2e11, 1e-7)):
+        e = dem.measured_restitution(e_mod, dt, speed=0.5)
+        r = dem.two_sphere_impact(0.0, 0.0, e, dt=dt, e_mod=e_mod)
         closed = np.array([(9 - 5 * e) / 14, 5 / 14 * (1 + e)])
         got = r["v"][:, 0] / 0.5
         diff = float(np.max(np.abs(got - closed)))
-        lines.append(f"| head-on, smooth | {dt:g} | {e:.6f} | {got[0]:.6f}, {got[1]:.6f} | "
+        lines.append(f"| head-on, smooth | {e_mod:.0e} | {dt:g} | {e:.6f} | {got[0]:.6f}, {got[1]:.6f} | "
                      f"{closed[0]:.6f}, {closed[1]:.6f} | {diff:.1e} |")
         print(lines[-1])
     lines += ["", "Oblique impacts with sphere–sphere friction μ = 0.1 (granframe: Walton's Coulomb-capped rule "
@@ -171,6 +190,15 @@ def two_sphere_section(lines):
         lines.append(f"| {bs} | {dv:.1e} | {dw:.1e} | {(en['in_plane'] - r['model_energy']) / e0:+.1e} | "
                      f"{en['spin_z'] / e0:.2e} | {excess / e0:.2e} |")
         print(lines[-1])
+    lines += ["", "Convergence of the oblique case b/σ = 0.6 (μ = 0.1) in stiffness and time step:", "",
+              "| E (Pa) | dt (s) | DEM e | max abs diff v / v0 | max abs diff aω / v0 |", "|---|---|---|---|---|"]
+    for e_mod, dt in ((2e10, 5e-7), (2e11, 2e-7), (2e11, 1e-7), (2e12, 8e-8)):
+        e = dem.measured_restitution(e_mod, dt, speed=0.5)
+        r = dem.two_sphere_impact(0.6 * 2 * RADIUS, 0.1, e, dt=dt, e_mod=e_mod)
+        dv = np.max(np.abs(r["v"][:, :2] - r["model"].velocities)) / 0.5
+        dw = np.max(np.abs(RADIUS * (r["w"][:, :2] - r["model"].spins))) / 0.5
+        lines.append(f"| {e_mod:.0e} | {dt:g} | {e:.6f} | {dv:.1e} | {dw:.1e} |")
+        print(lines[-1])
     lines.append("")
 
 
@@ -184,11 +212,17 @@ def plot(results, out_dir):
     for key, ylabel, fname, log in (("E", "E(t) / E0 (in-plane kinetic)", "energy.png", True),
                                     ("nslip", "n_slip(t) (|u| > 1 mm/s)", "nslip.png", False)):
         fig, ax = plt.subplots(figsize=(7, 4.2))
+        pair_index = 0
         for label, r in results.items():
             y = r[key] / r["E"][0] if key == "E" else r[key]
-            style = dict(lw=0.8, color="0.7") if label.startswith("granframe, perturbed") else dict(lw=1.4)
-            ax.plot(r["t"], np.where(y > 0, y, np.nan) if log else y, label=None if "perturbed #" in label and
-                    not label.endswith("#1") else label, **style)
+            y = np.where(y > 0, y, np.nan) if log else y
+            if label.startswith("granframe, perturbed"):  # the chaotic spread, one legend entry
+                ax.plot(r["t"], y, lw=0.8, color="0.7", label="granframe, perturbed starts" if label.endswith("#1")
+                        else None)
+                continue
+            dem_run = label.startswith("DEM")
+            ax.plot(r["t"], y, lw=1.4, ls="-" if dem_run else "--", color=f"C{pair_index}", label=label)
+            pair_index += 0 if dem_run else 1
         ax.set_xlabel("t (s)")
         ax.set_ylabel(ylabel)
         if log:
@@ -231,6 +265,7 @@ def main(argv=None):
              f"`{commit or 'unknown'}` with LAMMPS {dem.load_lammps().__version__} (PyPI `lammps`, GRANULAR package). "
              "The DEM model and its parameters: `benchmarks/lammps_dem.py`; the two-sphere cases also run in CI "
              "(`tests/test_lammps_crossval.py`).", ""]
+    expected_residuals(lines, resolutions, args.rms)
     two_sphere_section(lines)
 
     pos, vel, spins = start_state(args.n, size, args.rms, args.seed)
