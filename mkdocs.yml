@@ -18,6 +18,7 @@ nav:
   - Engine: engine.md
   - Engine performance: performance.md
   - Physics: physics.md
+  - Cross-validation (LAMMPS DEM): cross-validation.md
   - Reproduction of the paper:
       - Report: reproduction/report.md
       - Table I: reproduction/table1.md
