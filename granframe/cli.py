@@ -71,11 +71,15 @@ def run(config: Path = typer.Argument(..., help="Run configuration (TOML)."),
 @app.command()
 @_user_errors
 def resume(path: Path = typer.Argument(..., help="Run file of an interrupted run."),
+           config: Optional[Path] = typer.Option(None, "--config", "-c", help="Continue with this config (it must "
+                                                 "be the run's own, unless --allow-change)."),
+           allow_change: bool = typer.Option(False, "--allow-change", help="Continue with a config whose run "
+                                             "control (run.*) differs from the run's own."),
            quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.")):
     """Continue an interrupted run from its last checkpoint; the result is bit-identical to an uninterrupted run."""
     from .workflow import resume as resume_run
 
-    resume_run(path, quiet=quiet)
+    resume_run(path, quiet=quiet, config=config, allow_change=allow_change)
     if not quiet:
         typer.echo(_summary(path))
 
@@ -132,12 +136,16 @@ def sweep(sweep_file: Path = typer.Argument(..., metavar="SWEEP.toml", help="Bas
                                                   "(tcp://host:8786); default: a LocalCluster."),
           workers: Optional[int] = typer.Option(None, "--workers", "-w", help="LocalCluster worker processes."),
           cache_dir: Optional[Path] = typer.Option(None, "--cache-dir", help="Shared compile cache for all workers."),
+          rerun_changed: bool = typer.Option(False, "--rerun-changed", help="Rerun runs whose file holds a run of "
+                                             "another config (else such a sweep is refused)."),
+          time_limit: Optional[float] = typer.Option(None, "--time-limit", help="Wall-clock seconds each run may "
+                                                     "take (replaces sweep.time_limit)."),
           quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only failures.")):
     """Run a parameter sweep through Dask; finished runs are skipped, failed runs retried once."""
     from .workflow.sweep import run_sweep
 
     result = run_sweep(sweep_file, out, scheduler=scheduler, workers=workers, cache_dir=cache_dir,
-                         echo=None if quiet else typer.echo)
+                       echo=None if quiet else typer.echo, rerun_changed=rerun_changed, time_limit=time_limit)
     for name, error in result.failed.items():
         typer.echo(f"granframe: run {name} failed: {error}", err=True)
     if not quiet:

@@ -46,47 +46,90 @@ def random_velocities(n: int, rms_speed: float, rng: np.random.Generator) -> np.
     return vel
 
 
-def thermalize(state: State, boundary, collisions_per_particle: float = 1000.0, progress=None,
-               progress_events: int = 100_000) -> State:
-    """Elastic, frictionless evolution until each sphere has had ~``collisions_per_particle`` collisions.
+class Thermalisation:
+    """The paper's start protocol, step by step: elastic, frictionless evolution of ``state`` until
+    each sphere has had ~``collisions_per_particle`` collisions, then spins set to rolling.
 
     Uses ``ConstantRestitution(1, -1)``, ``NoSubstrate()`` and the given boundary with elastic
     walls (a periodic boundary is used as it is). Collisions per particle count each pair collision
-    for both spheres and each wall collision for one. Returns the state with spins set to rolling.
+    for both spheres and each wall collision for one. Starts in which no collision can happen are
+    refused at once (no motion; one sphere in a periodic box). ``sim`` is the elastic simulation,
+    so a run session can checkpoint it between :meth:`step` calls; stepping is deterministic.
+    """
+
+    def __init__(self, state: State, boundary, collisions_per_particle: float = 1000.0):
+        from .physics.boundary import Walls
+        from .physics.collision import ConstantRestitution
+        from .physics.substrate import NoSubstrate
+        from .simulation import Simulation
+
+        if not collisions_per_particle >= 0:
+            raise ValueError(f"collisions_per_particle = {collisions_per_particle!r} is out of range: allowed ≥ 0")
+        self.target = collisions_per_particle * state.n
+        if self.target > 0 and not np.any(state.velocities):
+            raise ValueError(f"collisions_per_particle = {collisions_per_particle!r} can never be reached: every "
+                             f"sphere is at rest (rms_speed = 0), so no collision happens; give rms_speed > 0 "
+                             f"(m/s) or collisions_per_particle = 0")
+        if self.target > 0 and boundary.periodic and state.n == 1:
+            raise ValueError(f"collisions_per_particle = {collisions_per_particle!r} can never be reached: one sphere "
+                             f"in a periodic box has neither partner nor wall to collide with; use n ≥ 2, walls, "
+                             f"or collisions_per_particle = 0")
+        box = boundary if boundary.periodic else Walls(boundary.size, alpha=1.0, beta=-1.0)
+        start = state.copy()
+        start.spins[:] = 0.0
+        self.sim = Simulation(start, ConstantRestitution(1.0, -1.0), NoSubstrate(), box)
+
+    @property
+    def collisions(self) -> int:
+        """Collisions so far, counted per sphere (a pair collision counts twice)."""
+        counts = self.sim.event_counts
+        return 2 * counts["pair"] + counts["wall"]
+
+    @property
+    def fraction(self) -> float:
+        """Share of the target collisions done (0 … 1)."""
+        return min(1.0, self.collisions / self.target) if self.target > 0 else 1.0
+
+    @property
+    def done(self) -> bool:
+        return self.collisions >= self.target
+
+    def step(self, progress=None, progress_events: int = 100_000) -> None:
+        """Advance by about half the collisions still missing (at least 1000 events).
+
+        ``progress(fraction)`` is called about every ``progress_events`` events within the step; the
+        events are the same with or without it.
+        """
+        left = max(1000, int((self.target - self.collisions) // 2))
+        while left > 0:  # the same events as one run(max_events=left), reported in parts
+            part = left if progress is None else min(left, progress_events)
+            self.sim.run(max_events=part)
+            left -= part
+            if progress is not None and left > 0:
+                progress(self.fraction)
+
+    def result(self) -> State:
+        """The thermalised state, spins set to rolling."""
+        out = self.sim.state
+        out.set_rolling()
+        return out
+
+
+def thermalize(state: State, boundary, collisions_per_particle: float = 1000.0, progress=None,
+               progress_events: int = 100_000) -> State:
+    """Elastic, frictionless evolution until each sphere has had ~``collisions_per_particle`` collisions
+    (see :class:`Thermalisation`). Returns the state with spins set to rolling.
+
     ``progress``, if given, is called with the fraction of the collisions done (0 … 1) about every
     ``progress_events`` events; the trajectory is the same with or without it.
     """
-    from .physics.boundary import Walls
-    from .physics.collision import ConstantRestitution
-    from .physics.substrate import NoSubstrate
-    from .simulation import Simulation
-
-    if not collisions_per_particle >= 0:
-        raise ValueError(f"collisions_per_particle = {collisions_per_particle!r} is out of range: allowed ≥ 0")
-    box = boundary if boundary.periodic else Walls(boundary.size, alpha=1.0, beta=-1.0)
-    start = state.copy()
-    start.spins[:] = 0.0
-    sim = Simulation(start, ConstantRestitution(1.0, -1.0), NoSubstrate(), box)
-    n = start.n
-    target = collisions_per_particle * n
+    protocol = Thermalisation(state, boundary, collisions_per_particle)
     while True:
-        c = sim.event_counts
-        done = 2 * c["pair"] + c["wall"]
         if progress is not None:
-            progress(min(1.0, done / target) if target > 0 else 1.0)
-        if done >= target:
-            break
-        left = max(1000, int((target - done) // 2))
-        while left > 0:  # the same events as one run(max_events=left), reported in parts
-            part = left if progress is None else min(left, progress_events)
-            sim.run(max_events=part)
-            left -= part
-            if progress is not None and left > 0:
-                c = sim.event_counts
-                progress(min(1.0, (2 * c["pair"] + c["wall"]) / target))
-    out = sim.state
-    out.set_rolling()
-    return out
+            progress(protocol.fraction)
+        if protocol.done:
+            return protocol.result()
+        protocol.step(progress, progress_events)
 
 
 def paper_initial_state(n: int = 500, seed=None, size=(0.25, 0.25), diameter: float = 0.005,

@@ -49,7 +49,8 @@ def _cli(*args):
 
 def _checkpoint_time(path):
     try:
-        return checkpoint.load(path)["time"]
+        saved = checkpoint.load(path)
+        return saved["saved"]["time"] if saved["phase"] == "running" else -1.0
     except (OSError, KeyError, ValueError):
         return -1.0
 
@@ -70,10 +71,10 @@ def test_checkpoint_restores_engine_bit_for_bit(reference):
     assert ckpt["status"] == "finished"
     from granframe.core.state import State
 
-    sim = W.build_simulation(cfg_path, State.from_table(ckpt["initial_table"].copy()))
+    sim = W.build_simulation(cfg_path, State.from_table(ckpt["saved"]["initial_table"].copy()))
     checkpoint.restore(sim, ckpt)
     for name, arr in sim.scheduler.arrays().items():
-        np.testing.assert_array_equal(arr, ckpt["engine"][name], err_msg=name)
+        np.testing.assert_array_equal(arr, ckpt["saved"]["engine"][name], err_msg=name)
     # the restored simulation's ledger balances to round-off, as the original did
     assert abs(sim.ledger["balance"]) < 1e-12 * sim.initial_energy
 
@@ -110,9 +111,9 @@ def test_kill_and_resume_is_bit_identical(reference, tmp_path):
 
     a = checkpoint.load(checkpoint.checkpoint_path(ref))
     b = checkpoint.load(ckpt_path)
-    assert a["time"] == b["time"] and a["stop_reason"] == b["stop_reason"] == "all_rest"
-    for name in a["engine"]:
-        np.testing.assert_array_equal(a["engine"][name], b["engine"][name], err_msg=name)
+    assert a["saved"]["time"] == b["saved"]["time"] and a["stop_reason"] == b["stop_reason"] == "all_rest"
+    for name in a["saved"]["engine"]:
+        np.testing.assert_array_equal(a["saved"]["engine"][name], b["saved"]["engine"][name], err_msg=name)
     for read in (h5md.read_frames, h5md.read_observables):
         x, y = read(ref), read(out)
         assert x.keys() == y.keys()

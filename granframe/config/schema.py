@@ -31,6 +31,9 @@ class ConfigError(ValueError):
 #: strategy kind → base class of its strategies (the table names of RunConfig)
 STRATEGY_BASES = {"collision": CollisionRule, "substrate": SubstrateModel, "boundary": Boundary}
 OUTPUT_FIELDS = ("position", "velocity", "spin", "phase")
+OUTPUT_SPACINGS = ("linear", "log")
+#: seeds are unsigned 64-bit integers (numpy generators and HDF5 attributes take them)
+SEED_LIMIT = 2**64
 
 
 def _keyword_defaults(function) -> dict:
@@ -55,6 +58,15 @@ def _integer_at_least(lo):
         if value < lo:
             raise ValueError(f"{type(inst).__name__}.{attribute.name} = {value!r} is out of range: "
                              f"allowed integer {attribute.name} ≥ {lo}")
+
+    return check
+
+
+def _integer_in(lo, hi, hi_text: str):
+    def check(inst, attribute, value):
+        if not lo <= value < hi:
+            raise ValueError(f"{type(inst).__name__}.{attribute.name} = {value!r} is out of range: "
+                             f"allowed integer {lo} ≤ {attribute.name} < {hi_text}")
 
     return check
 
@@ -174,28 +186,45 @@ class RunControl:
 
 @attrs.frozen
 class OutputConfig:
-    """What is written and how often: trajectory frames every ``every`` s (fields ``what``),
+    """What is written and how often.
+
+    ``spacing = "linear"``: trajectory frames (fields ``what``) every ``every`` s from t = 0, and
     observables (energies, phase counts, event counts) every ``observables_every`` s (default:
-    ``every``; at most ``every``), a checkpoint every ``checkpoint_every_events`` events."""
+    ``every``; at most ``every``). ``spacing = "log"``: frames and observables at t = 0 and at
+    ``first``·10^(k/``per_decade``) s, k = 0, 1, … (a cooling run spans decades). A checkpoint every
+    ``checkpoint_every_events`` events. A run that would write more than ``max_bytes`` is refused
+    before it starts (or stopped, checkpointed, where its end cannot be foreseen).
+    """
 
     every: float = attrs.field(default=0.01, validator=positive,
-                               metadata=_doc("interval between trajectory frames", "s"))
+                               metadata=_doc("interval between trajectory frames (spacing = linear)", "s"))
     observables_every: typing.Optional[float] = attrs.field(
         default=None, validator=_optional(positive),
         metadata=_doc("interval between observable samples (default: every; at most every)", "s"))
+    spacing: str = attrs.field(default="linear", validator=one_of(*OUTPUT_SPACINGS),
+                               metadata=_doc("sampling times: linear (every) or log (first, per_decade)"))
+    first: float = attrs.field(default=1e-3, validator=positive,
+                               metadata=_doc("first sampling time after t = 0 (spacing = log)", "s"))
+    per_decade: int = attrs.field(default=10, validator=_integer_at_least(1),
+                                  metadata=_doc("sampling times per factor 10 in time (spacing = log)", "1"))
     checkpoint_every_events: int = attrs.field(default=5_000_000, validator=_integer_at_least(1),
-                                               metadata=_doc("events between checkpoints"))
+                                               metadata=_doc("events between checkpoints", "1"))
+    max_bytes: float = attrs.field(default=4e9, validator=positive,
+                                   metadata=_doc("largest output a run may write (run file and checkpoint)", "B"))
     what: tuple[str, ...] = attrs.field(default=OUTPUT_FIELDS, converter=tuple, validator=_subset_of(OUTPUT_FIELDS),
                                         metadata=_doc("trajectory fields: position, velocity, spin, phase"))
 
     def __attrs_post_init__(self):
+        if self.observables_every is not None and self.spacing == "log":
+            raise ValueError("OutputConfig.observables_every is not allowed with spacing = 'log': frames and "
+                             "observables share the log-spaced times")
         if self.observables_every is not None and self.observables_every > self.every:
             raise ValueError(f"OutputConfig.observables_every = {self.observables_every!r} is out of range: allowed "
                              f"0 < observables_every ≤ every = {self.every!r} s (readers index observables by frame)")
 
     @property
     def sample_every(self) -> float:
-        """Interval between observable samples, s."""
+        """Interval between observable samples with linear spacing, s."""
         return self.every if self.observables_every is None else self.observables_every
 
 
@@ -208,8 +237,8 @@ def _paper_walls():
 class RunConfig:
     """A complete run: seed, particles, the three strategies, run control and output."""
 
-    seed: int = attrs.field(default=1, validator=_integer_at_least(0),
-                            metadata=_doc("random seed of the initial condition"))
+    seed: int = attrs.field(default=1, validator=_integer_in(0, SEED_LIMIT, "2**64"),
+                            metadata=_doc("random seed of the initial condition (0 ≤ seed < 2**64)"))
     particles: ParticlesConfig = attrs.field(factory=ParticlesConfig, metadata=_doc("the spheres"))
     collision: CollisionRule = attrs.field(factory=VelocityDependentRestitution,
                                            metadata=_doc("particle-particle collision rule (registry name in type)"))

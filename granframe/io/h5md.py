@@ -17,11 +17,14 @@ Units: each dataset has ``si_unit``; datasets whose unit MDAnalysis understands 
 open granframe files with ``convert_units=False``. The file is written in HDF5's single-writer
 multiple-reader (SWMR) mode and flushed at every frame, so a killed run leaves a consistent file
 holding every finished frame (open such a file with :func:`open_run`, which falls back to a SWMR
-read).
+read). Every dataset carries HDF5's fletcher32 checksum and the stored config its SHA-256
+(``parameters/config`` attribute ``sha256``); a truncated or damaged file is a one-line
+:class:`~granframe.io.integrity.DamagedFileError` within seconds.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -30,6 +33,7 @@ import numpy as np
 
 from .. import __version__
 from ..core import layout as L
+from .integrity import DamagedFileError, open_readable
 
 TRAJECTORY = "particles/trajectory"
 ENERGY_NAMES = ("kinetic", "translational", "rotational", *L.LEDGER_NAMES, "balance")
@@ -44,7 +48,8 @@ DESCRIPTIONS = {
 }
 FIELD_UNITS = {"position": "m", "velocity": "m s-1", "spin": "rad s-1", "phase": ""}
 _MDA_UNITS = {"s", "m s-1"}  # unit strings that MDAnalysis' H5MD reader accepts
-_STATUS = {"running", "finished", "failed"}
+#: run status: running (or killed), stopped (at a time or output limit, resumable), finished, failed
+_STATUS = {"running", "stopped", "finished", "failed"}
 
 
 def _append_row(dset, k: int, value) -> None:
@@ -66,7 +71,8 @@ def _set_unit(dset, unit: str) -> None:
 def _extendable(group, name, shape, dtype, unit=None):
     chunk_rows = max(1, min(1024, 65536 // max(1, int(np.prod(shape, dtype=np.int64)))))
     chunks = (chunk_rows, *[min(s, 16384) for s in shape])
-    dset = group.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunks)
+    dset = group.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunks,
+                                fletcher32=True)
     if unit is not None:
         _set_unit(dset, unit)
     return dset
@@ -84,9 +90,21 @@ def _element(group, name, shape, dtype, unit, clock):
     return _extendable(elem, "value", shape, dtype, unit)
 
 
+def frame_bytes(n: int, what) -> int:
+    """Bytes one trajectory frame of ``n`` spheres with fields ``what`` adds to a run file (data only)."""
+    per_sphere = sum(1 if name == "phase" else 3 * 8 for name in what)
+    return n * per_sphere + 3 * 8 + 2 * 8  # fields, box edges, step and time
+
+
+def sample_bytes() -> int:
+    """Bytes one observable sample adds to a run file (data only)."""
+    return sum(len(names) * 8 for _, names, _, _ in OBSERVABLES) + 2 * 8
+
+
 def _write_parameters(group, config_text: str, parameters: dict) -> None:
     group.attrs["units"] = "SI: m, s, kg, rad, J"
-    group.create_dataset("config", data=config_text, dtype=h5py.string_dtype())
+    config = group.create_dataset("config", data=config_text, dtype=h5py.string_dtype())
+    config.attrs["sha256"] = hashlib.sha256(config_text.encode()).hexdigest()
 
     def attrs_of(g, table):
         for key, value in table.items():
@@ -133,19 +151,33 @@ class H5MDWriter:
         file.swmr_mode = True
 
     @classmethod
-    def create(cls, path, sim, what, config_text: str, parameters: dict):
+    def create(cls, path, sim, what, config_text: str, parameters: dict, attributes: dict | None = None):
         """A new file for ``sim`` with frame datasets for the fields ``what``.
 
         ``config_text`` — the resolved run configuration (TOML) stored as ``parameters/config``;
-        ``parameters`` — the same as nested tables, stored as attributes of ``parameters/<table>``.
+        ``parameters`` — the same as nested tables, stored as attributes of ``parameters/<table>``;
+        ``attributes`` — more file attributes (e.g. the config digest). A file that cannot be
+        completed is removed, so no half-made file blocks a rerun.
         """
         path = Path(path)
         f = h5py.File(path, "w", libver="latest")
+        try:
+            cls._lay_out(f, sim, what, config_text, parameters, attributes or {})
+        except BaseException:
+            f.close()
+            path.unlink(missing_ok=True)
+            raise
+        return cls(path, f, what)
+
+    @staticmethod
+    def _lay_out(f, sim, what, config_text, parameters, attributes) -> None:
         h5 = write_h5md_header(f)
         units = h5.create_group("modules/units")
         units.attrs["version"] = np.array([1, 0])
         units.attrs["system"] = "SI"
         f.attrs["status"] = "running"
+        for key, value in attributes.items():
+            f.attrs[key] = value
         f.attrs["units"] = ("SI: length m, time s, velocity m s-1, spin rad s-1, mass kg, energy J. Lengths carry "
                             "si_unit only (MDAnalysis rejects 'm'): open with convert_units=False")
         n = sim.n
@@ -161,8 +193,8 @@ class H5MDWriter:
         for name in what:
             shape = (n,) if name == "phase" else (n, 3)
             _element(traj, name, shape, np.int8 if name == "phase" else np.float64, FIELD_UNITS[name], clock)
-        _set_unit(traj.create_dataset("radius", data=state.radius), "m")
-        _set_unit(traj.create_dataset("mass", data=state.mass), "kg")
+        _set_unit(traj.create_dataset("radius", data=state.radius, fletcher32=True), "m")
+        _set_unit(traj.create_dataset("mass", data=state.mass, fletcher32=True), "kg")
         obs = f.create_group("observables")
         oclock = None
         for group, names, dtype, unit in OBSERVABLES:
@@ -175,13 +207,21 @@ class H5MDWriter:
             dset.attrs["names"] = np.array(names, dtype=h5py.string_dtype())
             dset.attrs["description"] = DESCRIPTIONS[group]
         _write_parameters(f.create_group("parameters"), config_text, parameters)
-        return cls(path, f, what)
 
     @classmethod
-    def reopen(cls, path):
-        """Append to an existing, consistent run file."""
+    def reopen(cls, path, config: tuple[str, dict] | None = None, attributes: dict | None = None):
+        """Append to an existing, consistent run file.
+
+        ``config`` — (text, tables) replaces the stored configuration (a run continued with a
+        change); ``attributes`` — file attributes to set.
+        """
         f = h5py.File(path, "a", libver="latest")
         f.attrs["status"] = "running"
+        for key, value in (attributes or {}).items():
+            f.attrs[key] = value
+        if config is not None:
+            del f["parameters"]
+            _write_parameters(f.create_group("parameters"), *config)
         what = [name for name in FIELD_UNITS if name in f[TRAJECTORY]]
         return cls(path, f, what)
 
@@ -245,19 +285,20 @@ class H5MDWriter:
 # ----------------------------------------------------------------------------- reading
 
 
-def open_run(path, mode: str = "r") -> h5py.File:
-    """Open a run file for reading; a file left by a killed run is opened as a SWMR reader."""
+def open_run(path) -> h5py.File:
+    """Open a run file for reading; a file left by a killed run is opened as a SWMR reader.
+
+    A missing, truncated or damaged file is a one-line error at once (never a reader that retries).
+    """
     try:
-        return h5py.File(path, mode)
+        f = open_readable(path)
     except FileNotFoundError:
         raise FileNotFoundError(f"no such run file: {str(path)!r}") from None
-    except OSError:
-        if mode != "r":
-            raise
-        try:
-            return h5py.File(path, "r", libver="latest", swmr=True)
-        except OSError as exc:
-            raise OSError(f"{str(path)!r} is not a readable granframe run file ({exc})") from None
+    if TRAJECTORY not in f or "observables" not in f or "parameters/config" not in f:
+        f.close()
+        raise DamagedFileError(f"{str(path)!r} is not a granframe run file (it lacks {TRAJECTORY}, observables "
+                               f"or parameters/config)")
+    return f
 
 
 def _complete(f, group: str) -> int:
@@ -301,20 +342,37 @@ def read_observables(path) -> dict:
 
 
 def read_config_text(path) -> str:
-    """The resolved TOML configuration stored in a run file."""
+    """The resolved TOML configuration stored in a run file (its SHA-256 verified)."""
     with open_run(path) as f:
-        text = f["parameters/config"][()]
-        return text.decode() if isinstance(text, bytes) else text
+        dset = f["parameters/config"]
+        text = dset[()]
+        text = text.decode() if isinstance(text, bytes) else text
+        stored = dset.attrs.get("sha256")
+    if stored is not None and hashlib.sha256(text.encode()).hexdigest() != stored:
+        raise DamagedFileError(f"{str(path)!r} is damaged: its stored config does not match its checksum")
+    return text
+
+
+def run_attributes(path) -> dict:
+    """The file attributes of a run file (status, stop_reason, config_digest, …) as plain values."""
+    with open_run(path) as f:
+        return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+
+
+def complete_samples(path) -> tuple[int, int]:
+    """(frames, observable samples) a run file holds completely."""
+    with open_run(path) as f:
+        return _complete(f, TRAJECTORY), _complete(f, "observables")
 
 
 def run_status(path) -> str | None:
-    """``"finished"``, ``"running"`` (or killed), ``"failed"``; None if there is no readable file."""
-    try:
-        with open_run(path) as f:
-            s = f.attrs.get("status")
-            return s.decode() if isinstance(s, bytes) else s
-    except (OSError, FileNotFoundError):
+    """``"finished"``, ``"running"`` (or killed), ``"failed"``; None if there is no file.
+
+    A damaged file raises :class:`~granframe.io.integrity.DamagedFileError`.
+    """
+    if not Path(path).exists():
         return None
+    return run_attributes(path).get("status")
 
 
 def load_state(path, frame: int = -1):

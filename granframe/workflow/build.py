@@ -9,6 +9,19 @@ from ..io.h5md import load_state, read_config_text
 from ..simulation import Simulation
 
 
+def lattice_start(cfg: RunConfig) -> State:
+    """The lattice start of ``cfg`` (kind = "lattice" or "paper"): random sites, random velocities."""
+    p, init = cfg.particles, cfg.particles.initial
+    return lattice_state(p.n, size=cfg.boundary.size, radius=p.diameter / 2, rms_speed=init.rms_speed,
+                         seed=cfg.seed, mass=p.particle_mass)
+
+
+def calibrated(cfg: RunConfig, state: State) -> State:
+    """``state`` with its speed scale set as ``particles.initial.calibration`` says."""
+    init = cfg.particles.initial
+    return calibrate_speed(state, cfg.boundary.size, init.calibration, init.max_speed, init.field_cells)
+
+
 def build_state(cfg: RunConfig, progress=None) -> State:
     """The initial :class:`~granframe.State` of ``cfg`` (thermalised for kind = "paper", reporting the
     fraction done to ``progress`` if given; then calibrated as ``particles.initial.calibration`` says)."""
@@ -18,11 +31,10 @@ def build_state(cfg: RunConfig, progress=None) -> State:
         if state.n != p.n:
             raise ConfigError(f"particles.n = {p.n} does not match the {state.n} spheres in {init.path!r}")
         return state
-    start = lattice_state(p.n, size=cfg.boundary.size, radius=p.diameter / 2, rms_speed=init.rms_speed,
-                          seed=cfg.seed, mass=p.particle_mass)
+    start = lattice_start(cfg)
     if init.kind == "paper":
         start = thermalize(start, cfg.boundary, init.collisions_per_particle, progress)
-    return calibrate_speed(start, cfg.boundary.size, init.calibration, init.max_speed, init.field_cells)
+    return calibrated(cfg, start)
 
 
 def build_simulation(config, state: State | None = None, progress=None) -> Simulation:

@@ -9,13 +9,18 @@ A sweep file is a normal run configuration plus a ``[sweep]`` table::
     "substrate.mu_k" = [0.1, 0.232]
     # ... or an explicit list of points instead:
     # points = [{ "collision.e0" = 0.8 }, { "collision.e0" = 0.9, "substrate.mu_k" = 0.1 }]
+    time_limit = 3600.0                    # optional: wall-clock seconds each run may take
 
 Runs go to a ``dask.distributed`` cluster: a ``LocalCluster`` by default or an existing
 scheduler (``scheduler="tcp://host:8786"``, e.g. one started by dask-jobqueue on SLURM/PBS).
-Each run writes ``DIR/<name>.h5`` (+ checkpoint and a log). Starting a sweep again skips finished
-runs and resumes interrupted ones from their checkpoints; a failed run is retried once, reported,
-and never stops the others. Workers share the compile caches (``GRANFRAME_CACHE_DIR`` and
-``NUMBA_CACHE_DIR``) so that the event loop is compiled once.
+Each run writes ``DIR/<name>.h5`` (+ checkpoint and a log). A run is identified by the digest of
+its resolved config, not by its file name: starting a sweep again skips finished runs of the same
+config and resumes interrupted ones from their checkpoints, and a file that holds a run of another
+config (the grid was edited) is refused with a one-line error naming the changed keys, or rerun
+with ``rerun_changed=True`` — never relabelled. A failed run is retried once, reported, and never
+stops the others; a run past its ``time_limit`` stops checkpointed and is reported with its point.
+Workers share the compile caches (``GRANFRAME_CACHE_DIR`` and ``NUMBA_CACHE_DIR``) so that the
+event loop is compiled once.
 """
 
 from __future__ import annotations
@@ -32,8 +37,10 @@ import h5py
 import numpy as np
 
 from ..config import STRATEGY_KEY, ConfigError, load_config, parse_toml, to_dict, to_toml, with_overrides
-from ..io.h5md import read_observables, run_status
-from .session import run
+from ..config.digest import config_digest, describe_changes, flat
+from ..io import checkpoint
+from ..io.h5md import read_config_text, read_observables, run_status
+from .session import RunTimeLimitError, run
 
 CACHE_VARIABLES = ("GRANFRAME_CACHE_DIR", "NUMBA_CACHE_DIR")
 
@@ -47,6 +54,17 @@ class RunSpec:
     params: dict
     seed: int
     config_text: str
+    time_limit: float | None = None  #: wall-clock seconds the run may take
+
+    @property
+    def point_text(self) -> str:
+        """``"collision.e0 = 0.8, seed 2"``."""
+        return f"{_label(self.params)}, seed {self.seed}"
+
+    @property
+    def label(self) -> str:
+        """``"p001_s2 (collision.e0 = 0.8, seed 2)"``."""
+        return f"{self.name} ({self.point_text})"
 
 
 @attrs.define
@@ -57,17 +75,6 @@ class SweepResult:
     manifest: Path | None = None
 
 
-def _flatten(table: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in table.items():
-        path = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict):
-            out.update(_flatten(value, path))
-        else:
-            out[path] = value
-    return out
-
-
 def expand(data: dict) -> list[RunSpec]:
     """The runs of a sweep (config data with a ``[sweep]`` table); every config is validated first."""
     if "sweep" not in data:
@@ -76,9 +83,13 @@ def expand(data: dict) -> list[RunSpec]:
     sweep = data["sweep"]
     if not isinstance(sweep, dict):
         raise ConfigError("sweep = … is not a table")
-    unknown = sorted(set(sweep) - {"seeds", "grid", "points"})
+    unknown = sorted(set(sweep) - {"seeds", "grid", "points", "time_limit"})
     if unknown:
-        raise ConfigError(f"sweep.{unknown[0]} is not a known key: allowed keys are seeds, grid, points")
+        raise ConfigError(f"sweep.{unknown[0]} is not a known key: allowed keys are seeds, grid, points, time_limit")
+    time_limit = sweep.get("time_limit")
+    if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float))
+                                   or not time_limit > 0):
+        raise ConfigError(f"sweep.time_limit = {time_limit!r} is out of range: allowed time_limit > 0 (s)")
     seeds = sweep.get("seeds", [base.get("seed", 1)])
     if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
                                                        for s in seeds)):
@@ -86,7 +97,7 @@ def expand(data: dict) -> list[RunSpec]:
     if "grid" in sweep and "points" in sweep:
         raise ConfigError("sweep.points: give grid or points, not both")
     if "grid" in sweep:
-        grid = _flatten(sweep["grid"])
+        grid = flat(sweep["grid"])
         for key, values in grid.items():
             if not (isinstance(values, list) and values):
                 raise ConfigError(f"sweep.grid.{key} = {values!r} is not a non-empty list of values")
@@ -96,7 +107,7 @@ def expand(data: dict) -> list[RunSpec]:
         points = sweep["points"]
         if not (isinstance(points, list) and points and all(isinstance(p, dict) for p in points)):
             raise ConfigError("sweep.points is not a non-empty list of tables")
-        points = [_flatten(p) for p in points]
+        points = [flat(p) for p in points]
     else:
         points = [{}]
     try:
@@ -111,7 +122,8 @@ def expand(data: dict) -> list[RunSpec]:
                 cfg = load_config(merged)
             except ConfigError as exc:
                 raise ConfigError(f"sweep point {i} ({_label(point)}), seed {seed}: {exc}") from None
-            runs.append(RunSpec(f"p{i:03d}_s{seed}", i, point, seed, to_toml(cfg)))
+            runs.append(RunSpec(f"p{i:03d}_s{seed}", i, point, seed, to_toml(cfg),
+                                None if time_limit is None else float(time_limit)))
     return runs
 
 
@@ -162,29 +174,84 @@ def _set_environment(env: dict) -> None:
             numba.config.CACHE_DIR = env["NUMBA_CACHE_DIR"]
 
 
-def run_one(config_text: str, out: str, env: dict) -> dict:
-    """Run (or resume) one sweep run on a worker; returns its summary. Appends to ``<out>.log``."""
+def stored_config(out: Path):
+    """The config of the run in ``out`` (from its checkpoint, else its run file); None if there is none."""
+    ckpt = checkpoint.checkpoint_path(out)
+    if ckpt.exists():
+        text = checkpoint.load(ckpt)["config"]
+    elif out.exists():
+        text = read_config_text(out)
+    else:
+        return None
+    return load_config(parse_toml(text, str(out)))
+
+
+def run_one(spec: RunSpec, out: str, env: dict, overwrite: bool = False) -> dict:
+    """Run (or resume) one sweep run on a worker; returns its summary. Appends to ``<out>.log``.
+
+    A run past its time limit is not an error of the worker (it would be retried): its summary
+    says ``"status": "time_limit"``.
+    """
     _set_environment(env)
     log = Path(out + ".log")
     t0 = time.perf_counter()
     with log.open("a") as fh:
         fh.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} attempt on pid {os.getpid()}\n")
+    status = "finished"
     try:
-        if run_status(out) != "finished":
-            run(load_config(parse_toml(config_text, out)), out, quiet=True, resume=True, overwrite=True)
+        cfg = load_config(parse_toml(spec.config_text, out))
+        run(cfg, out, quiet=True, resume=not overwrite, overwrite=True, time_limit=spec.time_limit)
+    except RunTimeLimitError as exc:
+        status = f"stopped at its wall-clock limit of {spec.time_limit:g} s ({exc}); resume it with a larger limit"
     except BaseException as exc:
         with log.open("a") as fh:
             fh.write(f"failed: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
         raise
     wall = time.perf_counter() - t0
     with log.open("a") as fh:
-        fh.write(f"finished in {wall:.3f} s\n")
-    return {"out": out, "wall_seconds": wall}
+        fh.write(f"{status} after {wall:.3f} s\n")
+    return {"out": out, "wall_seconds": wall, "status": status}
+
+
+def _plan(runs: list[RunSpec], out: Path, rerun_changed: bool, result) -> list[tuple[RunSpec, bool]]:
+    """(run, overwrite) pairs still to do; finished runs of the same config are skipped.
+
+    A file holding a run of another config is rerun from scratch with ``rerun_changed``, else the
+    sweep is refused with a one-line error naming the changed keys (nothing is touched).
+    """
+    todo, changed = [], []
+    for r in runs:
+        file = out / f"{r.name}.h5"
+        new = load_config(parse_toml(r.config_text, r.name))
+        try:
+            old = stored_config(file)
+        except (OSError, ValueError) as exc:  # damaged, or a config this version cannot read
+            old, reason = False, " ".join(str(exc).split())
+        if old is None:
+            todo.append((r, False))
+        elif old is not False and config_digest(old) == config_digest(new):
+            if run_status(file) == "finished":
+                result.skipped.append(r.name)
+            else:
+                todo.append((r, False))
+        elif rerun_changed:
+            todo.append((r, True))
+        else:
+            changed.append((r, describe_changes(old, new) if old is not False else reason))
+    if changed:
+        r, what = changed[0]
+        more = f" (and {len(changed) - 1} more runs)" if len(changed) > 1 else ""
+        raise ConfigError(f"sweep run {r.label}: {str(out / (r.name + '.h5'))!r} holds a run of another config "
+                          f"({what}){more}: use a new folder, or rerun changed runs (--rerun-changed)")
+    return todo
 
 
 def run_sweep(path, out, scheduler: str | None = None, workers: int | None = None, cache_dir=None,
-              echo=None) -> SweepResult:
-    """Run every run of sweep file ``path`` into folder ``out``; see the module docstring."""
+              echo=None, rerun_changed: bool = False, time_limit: float | None = None) -> SweepResult:
+    """Run every run of sweep file ``path`` into folder ``out``; see the module docstring.
+
+    ``time_limit`` (s) replaces the sweep file's ``time_limit`` for every run.
+    """
     from dask.distributed import Client, LocalCluster, as_completed
 
     path = Path(path)
@@ -193,20 +260,22 @@ def run_sweep(path, out, scheduler: str | None = None, workers: int | None = Non
     except OSError as exc:
         raise ConfigError(f"cannot read sweep file {str(path)!r}: {exc.strerror or exc}") from None
     runs = expand(parse_toml(text, str(path)))
+    if time_limit is not None:
+        if not time_limit > 0:
+            raise ValueError(f"time_limit = {time_limit!r} is out of range: allowed time_limit > 0 (s)")
+        runs = [attrs.evolve(r, time_limit=float(time_limit)) for r in runs]
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"{str(out)!r} is a file: a sweep writes into a folder")
     out.mkdir(parents=True, exist_ok=True)
     manifest = out / "sweep.json"
-    manifest.write_text(json.dumps({"sweep_file": str(path.resolve()), "runs": [
-        {"name": r.name, "file": f"{r.name}.h5", "point": r.point, "params": r.params, "seed": r.seed}
-        for r in runs]}, indent=1))
     result = SweepResult(manifest=manifest)
-    todo = []
+    todo = _plan(runs, out, rerun_changed, result)
+    manifest.write_text(json.dumps({"sweep_file": str(path.resolve()), "runs": [
+        {"name": r.name, "file": f"{r.name}.h5", "point": r.point, "params": r.params, "seed": r.seed,
+         "config_digest": config_digest(load_config(parse_toml(r.config_text, r.name)))} for r in runs]}, indent=1))
     for r in runs:
         (out / f"{r.name}.toml").write_text(r.config_text)
-        if run_status(out / f"{r.name}.h5") == "finished":
-            result.skipped.append(r.name)
-        else:
-            todo.append(r)
     if not todo:
         return result
     env = _cache_environment(cache_dir)
@@ -231,17 +300,21 @@ def run_sweep(path, out, scheduler: str | None = None, workers: int | None = Non
     try:
         if env:
             client.run(_set_environment, env)
-        futures = {client.submit(run_one, r.config_text, str(out / f"{r.name}.h5"), env, key=f"granframe-{r.name}",
-                                 retries=1, pure=False): r.name for r in todo}
+        futures = {client.submit(run_one, r, str(out / f"{r.name}.h5"), env, overwrite, key=f"granframe-{r.name}",
+                                 retries=1, pure=False): r for r, overwrite in todo}
         for future in as_completed(futures):
-            name = futures[future]
+            r = futures[future]
             try:
                 summary = future.result()
-                result.finished.append(name)
-                if echo:
-                    echo(f"finished {name} in {summary['wall_seconds']:.2f} s")
             except Exception as exc:
-                result.failed[name] = " ".join(f"{type(exc).__name__}: {exc}".split())
+                result.failed[r.name] = f"{r.point_text}: " + " ".join(f"{type(exc).__name__}: {exc}".split())
+                continue
+            if summary["status"] != "finished":
+                result.failed[r.name] = f"{r.point_text}: {summary['status']}"
+                continue
+            result.finished.append(r.name)
+            if echo:
+                echo(f"finished {r.name} in {summary['wall_seconds']:.2f} s")
     finally:
         client.close()
         if cluster is not None:
