@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import math
 import multiprocessing as mp
+import re
 import subprocess
 import sys
 import time
@@ -69,7 +70,7 @@ def draw(seed: int, index: int) -> dict:
     radius = 0.0025
     unequal = bool(rng.random() < 0.5)
     layout = str(rng.choice(LAYOUTS))
-    n = int(rng.integers(2, 40))
+    n = int(rng.integers(2, 60))
     sides = float(rng.uniform(2, 8)) if periodic else float(rng.uniform(3, 12))
     walls = {"type": "walls", "alpha": float(rng.uniform(0, 1)), "beta": float(rng.uniform(-1, 1))}
     return {"index": index, "seed": seed, "collision": collision, "substrate": substrate, "periodic": periodic,
@@ -297,7 +298,7 @@ def verdicts(r: dict) -> list[str]:
     return bad
 
 
-def soak(runs: int, seed: int, until: float = 0.2, time_limit: float = 60.0, rerun_every: int = 5,
+def soak(runs: int, seed: int, until: float = 1.0, time_limit: float = 60.0, rerun_every: int = 5,
          echo=None) -> list[dict]:
     """Run ``runs`` drawn runs of soak ``seed``; returns one result dict per run (with ``params``)."""
     runner = Runner(time_limit)
@@ -332,6 +333,12 @@ def _line(r: dict) -> str:
 # ----------------------------------------------------------------------------- the page
 
 
+def _cause(error: str) -> str:
+    """An error message without its numbers (one row per cause on the page)."""
+    text = re.sub(r"\([^)]*\d[^)]*\)", "(…)", error.split(" at t")[0])
+    return re.sub(r"[-+]?\d[\d.e+-]*", "…", text)[:110]
+
+
 def markdown(results: list[dict], seed: int, until: float, time_limit: float) -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
@@ -349,7 +356,7 @@ def markdown(results: list[dict], seed: int, until: float, time_limit: float) ->
     for check in CHECKS:
         failing = [r for r in results if check in r["failed"]]
         key = worst.get(check)
-        value = f"{max((r[key] for r in results), default=0.0):.2e}" if key else "—"
+        value = f"{max((abs(r[key]) for r in results), default=0.0):.2e}" if key else "—"
         bound = {"overlap": "1e-9 σ", "balance": "1e-9 E0", "momentum": "1e-9 Σm\\|v\\|", "energy_rise": "1e-12 E0",
                  "channel": "1e-12 E0"}.get(check, "none")
         lines.append(f"| {check} | {bound} | {len(failing)} of {n} | {value} |")
@@ -359,7 +366,7 @@ def markdown(results: list[dict], seed: int, until: float, time_limit: float) ->
     errors = {}
     for r in results:
         if r["error"]:
-            errors.setdefault(r["error"].split(" at t")[0][:100], []).append(r["index"])
+            errors.setdefault(_cause(r["error"]), []).append(r["index"])
     if errors:
         lines += ["## Runs that ended in an error, by cause", "", "| cause | runs |", "| --- | --- |"]
         for cause, idx in sorted(errors.items(), key=lambda kv: -len(kv[1])):
@@ -378,7 +385,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--until", type=float, default=0.2, help="physical time of each run (s)")
+    parser.add_argument("--until", type=float, default=1.0, help="physical time of each run (s)")
     parser.add_argument("--time-limit", type=float, default=60.0, help="wall-clock seconds per run")
     parser.add_argument("--only", type=int, default=None, help="run only this index")
     parser.add_argument("--markdown", type=Path, default=None, help="write the summary page here")
