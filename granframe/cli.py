@@ -233,7 +233,9 @@ def reproduce(out: Path = typer.Option(..., "--out", "-o", help="Output folder f
 @_user_errors
 def plugins():
     """List the installed strategies (built-in and plug-ins) with their parameters and units."""
-    for entry in describe_plugins():
+    from .physics import registry
+
+    for entry in registry.describe_all():
         origin = f"  [{entry['distribution']}]" if entry.get("distribution") else ""
         typer.echo(f"{entry['kind']}: {entry['name']}  ({entry['class']}){origin}")
         if entry.get("error"):
@@ -245,36 +247,6 @@ def plugins():
             default = "required" if p.get("required") else ("computed" if p["default"] is None else repr(p["default"]))
             units = f" [{p['units']}]" if p.get("units") else ""
             typer.echo(f"    {p['name']} = {default}{units}")
-
-
-def describe_plugins() -> list[dict]:
-    """``registry.describe_all()`` if the registry has it, else the same listing built here."""
-    import attrs
-
-    from .physics import registry
-
-    describe_all = getattr(registry, "describe_all", None)
-    if describe_all is not None:
-        return describe_all()
-    out = []
-    for kind in registry.GROUPS:
-        for name in registry.names(kind):
-            entry = {"kind": kind, "name": name, "class": "", "parameters": [], "doc": "", "summary": ""}
-            try:
-                cls = registry.lookup(kind, name)
-            except Exception as exc:  # a broken plug-in must not hide the others
-                out.append({**entry, "error": f"{type(exc).__name__}: {exc}"})
-                continue
-            doc = (cls.__doc__ or "").strip()
-            entry.update({"class": f"{cls.__module__}:{cls.__qualname__}", "doc": doc,
-                          "summary": doc.splitlines()[0] if doc else ""})
-            for f in attrs.fields(cls) if attrs.has(cls) else ():
-                if f.init:
-                    plain = f.default is not attrs.NOTHING and not isinstance(f.default, attrs.Factory)
-                    entry["parameters"].append({"name": f.name, "default": f.default if plain else None,
-                                                "required": f.default is attrs.NOTHING, "units": None})
-            out.append(entry)
-    return out
 
 
 def main():  # pragma: no cover - console entry point alternative

@@ -220,6 +220,19 @@ os._exit(0)  # killed: the file stays marked open for writing
 """
 
 
+@pytest.mark.parametrize("fraction", [0.3, 0.6, 0.95])
+def test_corrupted_run_file_is_a_quick_one_line_error_naming_it(tmp_path, finished, fraction):
+    bad = tmp_path / "run.h5"
+    data = bytearray(finished.read_bytes())
+    at = int(len(data) * fraction)
+    data[at:at + 64] = bytes(b ^ 0x5A for b in data[at:at + 64])
+    bad.write_bytes(bytes(data))
+    for args in (("info", bad), ("plot", bad, "--out", tmp_path / "fig"), ("export", bad, "--out", tmp_path / "x.xyz")):
+        t0 = time.monotonic()
+        _one_line_error(_cli(*args), "run.h5", "damaged")
+        assert time.monotonic() - t0 < 60, args
+
+
 def test_file_of_a_killed_writer_with_damaged_metadata_is_an_error_not_a_hang(tmp_path, monkeypatch):
     """A file left open by its writer is read in SWMR mode, in which HDF5 retries damaged metadata for ever."""
     from granframe.io import integrity

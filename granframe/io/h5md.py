@@ -24,6 +24,7 @@ read). Every dataset carries HDF5's fletcher32 checksum and the stored config it
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 from pathlib import Path
@@ -301,6 +302,20 @@ def open_run(path) -> h5py.File:
     return f
 
 
+@contextlib.contextmanager
+def reading(path):
+    """``with reading(path) as f``: :func:`open_run`, and a read that fails (a damaged chunk, found by
+    its fletcher32 checksum) is a one-line :class:`~granframe.io.integrity.DamagedFileError` naming the file."""
+    with open_run(path) as f:
+        try:
+            yield f
+        except DamagedFileError:
+            raise
+        except OSError as exc:
+            text = str(exc).strip().splitlines()
+            raise DamagedFileError(f"{str(path)!r} is damaged: {text[0] if text else type(exc).__name__}") from None
+
+
 def _complete(f, group: str) -> int:
     """Number of complete samples in a group (clock length, capped by every value dataset)."""
     lengths = []
@@ -316,7 +331,7 @@ def _complete(f, group: str) -> int:
 def read_frames(path) -> dict:
     """Trajectory arrays: ``time`` (T,), ``step``, each stored field (T, N, 3) or (T, N), ``radius``, ``mass``,
     ``box``."""
-    with open_run(path) as f:
+    with reading(path) as f:
         traj = f[TRAJECTORY]
         k = _complete(f, TRAJECTORY)
         out = {"time": traj["box/edges/time"][:k], "step": traj["box/edges/step"][:k],
@@ -330,7 +345,7 @@ def read_frames(path) -> dict:
 
 def read_observables(path) -> dict:
     """Observable time series: ``time`` and ``"<group>/<name>"`` arrays (e.g. ``"energy/kinetic"``)."""
-    with open_run(path) as f:
+    with reading(path) as f:
         obs = f["observables"]
         k = _complete(f, "observables")
         out = {"time": obs["energy/time"][:k]}
@@ -343,7 +358,7 @@ def read_observables(path) -> dict:
 
 def read_config_text(path) -> str:
     """The resolved TOML configuration stored in a run file (its SHA-256 verified)."""
-    with open_run(path) as f:
+    with reading(path) as f:
         dset = f["parameters/config"]
         text = dset[()]
         text = text.decode() if isinstance(text, bytes) else text
@@ -355,13 +370,13 @@ def read_config_text(path) -> str:
 
 def run_attributes(path) -> dict:
     """The file attributes of a run file (status, stop_reason, config_digest, …) as plain values."""
-    with open_run(path) as f:
+    with reading(path) as f:
         return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
 
 
 def complete_samples(path) -> tuple[int, int]:
     """(frames, observable samples) a run file holds completely."""
-    with open_run(path) as f:
+    with reading(path) as f:
         return _complete(f, TRAJECTORY), _complete(f, "observables")
 
 
@@ -409,7 +424,7 @@ def truncate(path, frames: int, samples: int) -> None:
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with open_run(path) as src, h5py.File(tmp, "w", libver="latest") as dst:
+    with reading(path) as src, h5py.File(tmp, "w", libver="latest") as dst:
         for key, value in src.attrs.items():
             dst.attrs[key] = value
         for key in src:
