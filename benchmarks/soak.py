@@ -366,7 +366,11 @@ def markdown(results: list[dict], seed: int, until: float, time_limit: float) ->
     errors = {}
     for r in results:
         if r["error"]:
-            errors.setdefault(_cause(r["error"]), []).append(r["index"])
+            cause = _cause(r["error"])
+            if cause.startswith("collapse"):
+                cause += (" (constant restitution, no sustained contacts: an expected end)" if _may_collapse(r["params"])
+                          else " with sustained contacts or velocity-dependent restitution")
+            errors.setdefault(cause, []).append(r["index"])
     if errors:
         lines += ["## Runs that ended in an error, by cause", "", "| cause | runs |", "| --- | --- |"]
         for cause, idx in sorted(errors.items(), key=lambda kv: -len(kv[1])):
