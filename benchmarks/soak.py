@@ -367,9 +367,10 @@ def markdown(results: list[dict], seed: int, until: float, time_limit: float) ->
     for r in results:
         if r["error"]:
             cause = _cause(r["error"])
-            if cause.startswith("collapse"):
-                cause += (" (constant restitution, no sustained contacts: an expected end)" if _may_collapse(r["params"])
-                          else " with sustained contacts or velocity-dependent restitution")
+            if cause.startswith("collapse") and _may_collapse(r["params"]):
+                cause += " (constant restitution, no sustained contacts: an expected end)"
+            elif cause.startswith("collapse"):
+                cause += " with sustained contacts or velocity-dependent restitution"
             errors.setdefault(cause, []).append(r["index"])
     if errors:
         lines += ["## Runs that ended in an error, by cause", "", "| cause | runs |", "| --- | --- |"]
