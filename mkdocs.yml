@@ -19,6 +19,7 @@ nav:
   - Engine performance: performance.md
   - Physics: physics.md
   - Cross-validation (LAMMPS DEM): cross-validation.md
+  - Reliability (soak): reliability.md
   - Reproduction of the paper:
       - Report: reproduction/report.md
       - Table I: reproduction/table1.md
