@@ -17,24 +17,24 @@ accelerations (tiny quartic terms) are handled as well as exact ones.
 
 import math
 
-from numba import njit
+from .kernel import kernel
 
 INF = math.inf
 
 
-@njit(cache=True)
+@kernel
 def poly4(c0, c1, c2, c3, c4, s):
     """c0 + c1 s + c2 s² + c3 s³ + c4 s⁴ (Horner)."""
     return c0 + s * (c1 + s * (c2 + s * (c3 + s * c4)))
 
 
-@njit(cache=True)
+@kernel
 def dpoly4(c0, c1, c2, c3, c4, s):
     """Derivative of :func:`poly4` with respect to s."""
     return c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * 4.0 * c4))
 
 
-@njit(cache=True)
+@kernel
 def bracketed_root(c0, c1, c2, c3, c4, a, b):
     """Root of the quartic in [a, b] given opposite signs (or a zero) at a and b.
 
@@ -65,7 +65,7 @@ def bracketed_root(c0, c1, c2, c3, c4, a, b):
     return x
 
 
-@njit(cache=True)
+@kernel
 def _quadratic_roots_in(q0, q1, q2, lo, hi):
     """Real roots of q0 + q1 s + q2 s² strictly inside (lo, hi), sorted; returns (n, r1, r2)."""
     r1 = INF
@@ -102,7 +102,7 @@ def _quadratic_roots_in(q0, q1, q2, lo, hi):
     return n, o1, o2
 
 
-@njit(cache=True)
+@kernel
 def _cubic_roots_in(d0, d1, d2, d3, lo, hi):
     """Real roots of d0 + d1 s + d2 s² + d3 s³ strictly inside (lo, hi), sorted; (n, r1, r2, r3)."""
     # monotone pieces of the cubic, bounded by the roots of its derivative
@@ -130,7 +130,7 @@ def _cubic_roots_in(d0, d1, d2, d3, lo, hi):
     return n, out0, out1, out2
 
 
-@njit(cache=True)
+@kernel
 def first_contact(c0, c1, c2, c3, c4, lo, hi):
     """Earliest approach-contact of the gap g(s) = Σ c_k s^k in [lo, hi], or inf.
 
@@ -156,7 +156,7 @@ def first_contact(c0, c1, c2, c3, c4, lo, hi):
     return _scan2(c0, c1, c2, pts, n, hi)
 
 
-@njit(cache=True)
+@kernel
 def _descending(c0, c1, c2, c3, c4, a, b):
     if b == INF:
         # unbounded piece: its direction is the sign of the derivative far out
@@ -165,7 +165,7 @@ def _descending(c0, c1, c2, c3, c4, a, b):
     return dpoly4(c0, c1, c2, c3, c4, 0.5 * (a + b)) < 0.0
 
 
-@njit(cache=True)
+@kernel
 def _piece_contact(c0, c1, c2, c3, c4, a, b):
     if not _descending(c0, c1, c2, c3, c4, a, b):
         return INF
@@ -185,7 +185,7 @@ def _piece_contact(c0, c1, c2, c3, c4, a, b):
     return bracketed_root(c0, c1, c2, c3, c4, a, b)
 
 
-@njit(cache=True)
+@kernel
 def _scan2(c0, c1, c2, pts, n, hi):
     for p in range(n + 1):
         a = pts[p]
@@ -196,7 +196,7 @@ def _scan2(c0, c1, c2, pts, n, hi):
     return INF
 
 
-@njit(cache=True)
+@kernel
 def _scan4(c0, c1, c2, c3, c4, pts, n, hi):
     for p in range(n + 1):
         a = pts[p]

@@ -19,12 +19,14 @@ import os
 import sys
 import tempfile
 import textwrap
+import warnings
 from pathlib import Path
 
 import numba
 from numba.core.registry import CPUDispatcher
 
 from .. import __version__
+from ..core.kernel import NRT_FREE, is_nrt_free
 from ..physics.base import KernelSource
 
 _TEMPLATE = Path(__file__).with_name("loop.py")
@@ -98,7 +100,8 @@ def loop_module(kernels: dict[str, object]):
     _, tail = rest.split(_END)
     body = head + _START + "".join(lines) + "\n\n".join(defs) + _END + tail
     if not cacheable:
-        body = body.replace("@njit(cache=True", "@njit(cache=False")
+        body = body.replace("from granframe.core.kernel import kernel\n",
+                            "from granframe.core.kernel import uncached_kernel as kernel\n")
     digest.update(body.encode())
     name = f"granframe_loop_{digest.hexdigest()[:20]}"
     if name in _LOADED:
@@ -117,6 +120,15 @@ def loop_module(kernels: dict[str, object]):
     return module
 
 
+class ReferenceCountingWarning(UserWarning):
+    """A kernel in the event loop is compiled with numba's reference counting (correct, but slower)."""
+
+
+def _warn_counted(alias, what):
+    warnings.warn(f"kernel {alias!r}: {what}, compiled with reference counting, which slows every event; "
+                  "decorate it with granframe.plugin.kernel", ReferenceCountingWarning, stacklevel=4)
+
+
 def _emit(alias, func, lines, defs, digest) -> bool:
     """Bind ``alias`` to ``func`` in the generated module; False if the result cannot be cached."""
     if isinstance(func, KernelSource):
@@ -126,6 +138,8 @@ def _emit(alias, func, lines, defs, digest) -> bool:
             names[key] = f"{alias}__{key}"
             ok &= _emit(names[key], func.uses[key], lines, defs, digest)
         code = textwrap.dedent(func.code).strip("\n").format(name=alias, **names) + "\n"
+        if NRT_FREE and "@njit" in code:
+            _warn_counted(alias, "its KernelSource code is decorated with @njit")
         defs.append(code)
         digest.update(code.encode())
         return ok
@@ -134,6 +148,8 @@ def _emit(alias, func, lines, defs, digest) -> bool:
             f"kernel {alias!r} = {func!r} is not a numba.njit function; use scheduler='reference' "
             "to run plain-Python kernels"
         )
+    if NRT_FREE and not is_nrt_free(func):
+        _warn_counted(alias, f"{func.py_func.__module__}.{func.py_func.__qualname__} is a plain numba.njit function")
     where = _importable(func)
     if where is None:
         key = f"{alias}:{id(func)}"

@@ -22,7 +22,7 @@ Data (all arrays, SI units; see :mod:`granframe.core.layout` and :mod:`granframe
 import math
 
 import numpy as np  # noqa: F401  (available to KernelSource code pasted into generated loops)
-from numba import njit
+from granframe.core.kernel import kernel
 
 from granframe.core.roots import first_contact
 from granframe.engine.status import (
@@ -112,7 +112,7 @@ OVERLAP_BUDGET = 1e-10
 # ----------------------------------------------------------------------------- motion
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def kinetic_energy(P, i):
     """Translational + rotational kinetic energy of sphere i, J."""
     v2 = P[i, VX] * P[i, VX] + P[i, VY] * P[i, VY]
@@ -120,7 +120,7 @@ def kinetic_energy(P, i):
     return 0.5 * (P[i, MASS] * v2 + P[i, INERTIA] * w2)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def advance(P, pint, ledger, i, t):
     """Move sphere i along its segment to time t, booking the energy lost to its channel.
 
@@ -149,7 +149,7 @@ def advance(P, pint, ledger, i, t):
     ledger[pint[i, CHAN]] += e0 - kinetic_energy(P, i) - dez
 
 
-@njit(cache=True)
+@kernel
 def begin_segment(P, pint, ledger, nphase, sub_params, i, t):
     """Ask the substrate for the new motion segment of sphere i starting at time t."""
     e0 = kinetic_energy(P, i)
@@ -165,7 +165,7 @@ def begin_segment(P, pint, ledger, nphase, sub_params, i, t):
 # ----------------------------------------------------------------------------- cells
 
 
-@njit(cache=True)
+@kernel
 def cell_insert(head, links, pint, i, c):
     pint[i, CELL] = c
     first = head[c]
@@ -176,7 +176,7 @@ def cell_insert(head, links, pint, i, c):
     head[c] = i
 
 
-@njit(cache=True)
+@kernel
 def cell_remove(head, links, pint, i):
     nxt = links[i, 0]
     prv = links[i, 1]
@@ -197,7 +197,7 @@ def cell_remove(head, links, pint, i):
 BLOCK = 32
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _tree_fix(tree_key, tree_idx, bmin, b):
     m = tree_key.shape[0] // 2
     node = m + b
@@ -215,7 +215,7 @@ def _tree_fix(tree_key, tree_idx, bmin, b):
         node >>= 1
 
 
-@njit(cache=True)
+@kernel
 def _block_scan(key, bmin, barg, b):
     lo = b * BLOCK
     hi = min(lo + BLOCK, key.shape[0])
@@ -229,7 +229,7 @@ def _block_scan(key, bmin, barg, b):
     barg[b] = arg
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def queue_update(key, bmin, barg, tree_key, tree_idx, evf, i):
     """Sphere i has new predictions: update its key, its block and (if needed) the tree."""
     k = evf[i, EV_TIME]
@@ -249,7 +249,7 @@ def queue_update(key, bmin, barg, tree_key, tree_idx, evf, i):
     _tree_fix(tree_key, tree_idx, bmin, b)
 
 
-@njit(cache=True)
+@kernel
 def queue_build(key, bmin, barg, tree_key, tree_idx, evf):
     """Build the queue from the predictions of every sphere."""
     n = key.shape[0]
@@ -279,7 +279,7 @@ def queue_build(key, bmin, barg, tree_key, tree_idx, evf):
 # ----------------------------------------------------------------------------- prediction
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def pair_time(P, bnd_params, i, j, t):
     """Earliest approach-contact time ≥ t of spheres i and j on their current segments, or inf.
 
@@ -350,7 +350,7 @@ def pair_time(P, bnd_params, i, j, t):
     return t + first_contact(c0, 2.0 * b, c2, c3, c4, 0.0, hi)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def neighbour_cell(cx, cy, ncx, ncy, periodic):
     """Index of cell (cx, cy), wrapped in a periodic box; −1 outside a walled box."""
     if periodic:
@@ -367,7 +367,7 @@ def neighbour_cell(cx, cy, ncx, ncy, periodic):
     return cy * ncx + cx
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def scan_cell(P, pint, head, links, evf, evi, bnd_params, i, c, t, best):
     """Look for the earliest pair event of i with the spheres in cell c; returns the best time."""
     j = head[c]
@@ -383,7 +383,7 @@ def scan_cell(P, pint, head, links, evf, evi, bnd_params, i, c, t, best):
     return best
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi):
     """Earliest s in [lo, hi] at which x + v s + ha s² leaves the cell [c w, (c+1) w) of ``nc`` cells.
 
@@ -419,7 +419,7 @@ def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi):
     return best, d
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def predict_crossing(P, pint, evf, evi, ctl_f, ctl_i, i, t):
     """Next time ≥ t at which sphere i leaves its cell, and through which side (0 +x, 1 −x, 2 +y, 3 −y)."""
     ncx = ctl_i[I_NCX]
@@ -441,7 +441,7 @@ def predict_crossing(P, pint, evf, evi, ctl_f, ctl_i, i, t):
         evi[i, CROSS_DIR] = 2 if dy > 0 else 3
 
 
-@njit(cache=True)
+@kernel
 def predict(P, pint, head, links, evf, evi, ctl_f, ctl_i, bnd_params, i, t):
     """Full prediction for sphere i at time t: segment end, walls, pairs in the 3×3 cells, crossing."""
     best = P[i, TEND]
@@ -468,7 +468,7 @@ def predict(P, pint, head, links, evf, evi, ctl_f, ctl_i, bnd_params, i, t):
     predict_crossing(P, pint, evf, evi, ctl_f, ctl_i, i, t)
 
 
-@njit(cache=True)
+@kernel
 def cross_cell(P, pint, head, links, evf, evi, ctl_f, ctl_i, bnd_params, i, t):
     """Move sphere i into the next cell and look for pair events with the newly adjacent cells."""
     ncx = ctl_i[I_NCX]
@@ -521,15 +521,17 @@ def cross_cell(P, pint, head, links, evf, evi, ctl_f, ctl_i, bnd_params, i, t):
 # ----------------------------------------------------------------------------- set-up
 
 
-@njit(cache=True)
+@kernel
 def prepare(P, pint, head, links, evf, evi, key, bmin, barg, tree_key, tree_idx, ledger, nphase, ctl_f, ctl_i,
             sub_params, bnd_params, t):
     """Build cells, start every sphere's segment at time t and predict all events."""
     n = P.shape[0]
     ncx = ctl_i[I_NCX]
     ncy = ctl_i[I_NCY]
-    head[:] = -1
-    nphase[:] = 0
+    for c in range(head.shape[0]):
+        head[c] = -1
+    for k in range(nphase.shape[0]):
+        nphase[k] = 0
     nphase[REST] = n  # every sphere enters begin_segment counted as resting
     for i in range(n):
         pint[i, PHASE] = REST
@@ -542,10 +544,11 @@ def prepare(P, pint, head, links, evf, evi, key, bmin, barg, tree_key, tree_idx,
     queue_build(key, bmin, barg, tree_key, tree_idx, evf)
 
 
-@njit(cache=True)
+@kernel
 def rebuild_links(head, links, pint, n):
     """Rebuild the cell lists from ``pint[:, CELL]`` (after the rows were permuted)."""
-    head[:] = -1
+    for c in range(head.shape[0]):
+        head[c] = -1
     for i in range(n - 1, -1, -1):
         cell_insert(head, links, pint, i, pint[i, CELL])
 
@@ -553,7 +556,7 @@ def rebuild_links(head, links, pint, n):
 # ----------------------------------------------------------------------------- the loop
 
 
-@njit(cache=True)
+@kernel
 def collided(pint, tlast, ctl_f, ctl_i, i, t):
     """Record a collision of sphere i at time t; True if it is part of an inelastic collapse."""
     if t - tlast[i] < ctl_f[F_COLLAPSE_DT]:
@@ -565,7 +568,7 @@ def collided(pint, tlast, ctl_f, ctl_i, i, t):
     return pint[i, RAPID] > ctl_i[I_COLLAPSE_COUNT]
 
 
-@njit(cache=True)
+@kernel
 def run(P, pint, tlast, head, links, evf, evi, key, bmin, barg, tree_key, tree_idx, ledger, counts, nphase,
         ctl_f, ctl_i, coll_params, wall_params, sub_params, bnd_params, out_f, out_i):
     """Process events in time order until ``ctl_f[F_UNTIL]`` or a stop condition; see status codes."""
@@ -683,11 +686,14 @@ def run(P, pint, tlast, head, links, evf, evi, key, bmin, barg, tree_key, tree_i
     out_i[3] = n_events
 
 
-@njit(cache=True)
+@kernel
 def snapshot(P, pint, ledger, t, out_P, out_ledger):
     """Copy of the table with every sphere moved to time t (the engine state is not touched)."""
     n = P.shape[0]
-    out_P[:, :] = P
-    out_ledger[:] = ledger
+    for k in range(ledger.shape[0]):
+        out_ledger[k] = ledger[k]
+    for i in range(n):
+        for c in range(P.shape[1]):
+            out_P[i, c] = P[i, c]
     for i in range(n):
         advance(out_P, pint, out_ledger, i, t)

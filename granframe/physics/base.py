@@ -55,14 +55,14 @@ class KernelSource:
     """A kernel given as source text that calls other kernels: the way to write a *wrapper*.
 
     ``code`` defines one function named ``{name}`` (a format placeholder) decorated with
-    ``@njit(cache=True)``; every kernel it calls is a placeholder too, bound in ``uses``
+    ``@kernel``; every kernel it calls is a placeholder too, bound in ``uses``
     (``{placeholder: kernel}``, each a numba function or another KernelSource). The code generator
     pastes the text into the generated loop module with the placeholders replaced by imported
     names, so a wrapper around any rule is compiled into the loop and cached like a built-in.
     Example (a rule that is elastic for slow impacts, else defers to ``inner``)::
 
         KernelSource('''
-        @njit(cache=True)
+        @kernel
         def {name}(P, i, j, nx, ny, t, tlast, params):
             if ...:
                 {elastic}(P, i, j, nx, ny, 1.0, -1.0)
@@ -78,13 +78,13 @@ class KernelSource:
         """Compile this kernel on its own (not cached): for direct calls and the reference scheduler."""
         import textwrap
 
-        from numba import njit
+        from ..core.kernel import uncached_kernel
 
         names = {key: f"_use_{key}" for key in self.uses}
-        namespace = {"njit": njit, "np": np, "math": __import__("math")}
+        namespace = {"kernel": uncached_kernel, "np": np, "math": __import__("math")}
         for key, func in self.uses.items():
             namespace[names[key]] = func.build() if isinstance(func, KernelSource) else func
-        src = textwrap.dedent(self.code).format(name="_kernel", **names).replace("cache=True", "cache=False")
+        src = textwrap.dedent(self.code).format(name="_kernel", **names)
         exec(compile(src, "<granframe.KernelSource>", "exec"), namespace)
         return namespace["_kernel"]
 

@@ -8,7 +8,7 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
+from ..core.kernel import kernel
 
 from ..core.roots import first_contact
 from ..core.layout import APPROACH_FLOOR, AX, AY, RADIUS, TLOC, VX, VY, X, Y
@@ -52,7 +52,7 @@ def _check_inside_rectangle(positions, radius, size, periodic):
 # ----------------------------------------------------------------------------- walls
 
 
-@njit(cache=True)
+@kernel
 def box_wall_time(P, i, t_from, t_to, params):
     lx = params[0]
     ly = params[1]
@@ -103,7 +103,7 @@ def box_wall_time(P, i, t_from, t_to, params):
     return t0 + best, wall
 
 
-@njit(cache=True)
+@kernel
 def box_wall_normal(P, i, wall, params):
     if wall == 0:
         return 1.0, 0.0
@@ -114,7 +114,7 @@ def box_wall_normal(P, i, wall, params):
     return 0.0, -1.0
 
 
-@njit(cache=True)
+@kernel
 def identity_image(dx, dy, params):
     return dx, dy
 
@@ -154,12 +154,12 @@ class Walls(Boundary):
 # ----------------------------------------------------------------------------- periodic
 
 
-@njit(cache=True)
+@kernel
 def no_wall_time(P, i, t_from, t_to, params):
     return INF, -1
 
 
-@njit(cache=True)
+@kernel
 def minimum_image(dx, dy, params):
     lx = params[0]
     ly = params[1]

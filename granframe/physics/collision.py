@@ -9,7 +9,7 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
+from ..core.kernel import kernel
 
 from ..core.layout import INERTIA, MASS, RADIUS
 from .base import CollisionRule
@@ -27,14 +27,14 @@ from .impulse import (
 G_STANDARD = 9.80665  #: standard gravity, m/s²
 
 
-@njit(cache=True)
+@kernel
 def constant_pair(P, i, j, nx, ny, t, tlast, params):
     vn, vt, vz = pair_contact_velocity(P, i, j, nx, ny)
     if not sustained_contact(P, i, j, nx, ny, -params[0] * vn, params[2], t, tlast):
         pair_impulse(P, i, j, nx, ny, params[0], params[1])
 
 
-@njit(cache=True)
+@kernel
 def constant_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
     if not sustained_wall_contact(P, i, nx, ny, -params[0] * vn, params[2]):
@@ -65,7 +65,7 @@ class ConstantRestitution(CollisionRule):
         return np.array([self.alpha, self.beta, self.t_contact])
 
 
-@njit(cache=True)
+@kernel
 def bizon_restitution(vn_abs, e0, v0):
     """e(v_n) = 1 − (1 − e0)(v_n/v0)^(3/4) below v0, e0 above (Bizon et al., PRL 80, 57 (1998))."""
     if vn_abs >= v0:
@@ -73,7 +73,7 @@ def bizon_restitution(vn_abs, e0, v0):
     return 1.0 - (1.0 - e0) * (vn_abs / v0) ** 0.75
 
 
-@njit(cache=True)
+@kernel
 def velocity_dependent_pair(P, i, j, nx, ny, t, tlast, params):
     vn, vt, vz = pair_contact_velocity(P, i, j, nx, ny)
     e = bizon_restitution(abs(vn), params[0], params[1])
@@ -85,7 +85,7 @@ def velocity_dependent_pair(P, i, j, nx, ny, t, tlast, params):
     pair_impulse(P, i, j, nx, ny, e, b)
 
 
-@njit(cache=True)
+@kernel
 def velocity_dependent_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
     e = bizon_restitution(abs(vn), params[0], params[1])

@@ -21,12 +21,12 @@ in-plane momentum is conserved and energy never increases, but it is conserved o
 
 import math
 
-from numba import njit
+from ..core.kernel import kernel
 
 from ..core.layout import AX, AY, INERTIA, MASS, RADIUS, VX, VY, WX, WY
 
 
-@njit(cache=True)
+@kernel
 def pair_contact_velocity(P, i, j, nx, ny):
     """Contact velocity components for a pair: (normal v_c·n, in-plane tangential, vertical), m/s."""
     tx = -ny
@@ -42,7 +42,7 @@ def pair_contact_velocity(P, i, j, nx, ny):
     return vn, vt, vz
 
 
-@njit(cache=True)
+@kernel
 def wall_contact_velocity(P, i, nx, ny):
     """Contact velocity components at a wall: (normal, in-plane tangential, vertical), m/s."""
     tx = -ny
@@ -54,7 +54,7 @@ def wall_contact_velocity(P, i, nx, ny):
     return vn, vt, vz
 
 
-@njit(cache=True)
+@kernel
 def pair_impulse(P, i, j, nx, ny, alpha, beta):
     """Apply the projected Appendix rule to spheres i, j with restitutions alpha, beta."""
     vn, vt, vz = pair_contact_velocity(P, i, j, nx, ny)
@@ -86,7 +86,7 @@ def pair_impulse(P, i, j, nx, ny, alpha, beta):
     P[j, WY] += sj * ty
 
 
-@njit(cache=True)
+@kernel
 def wall_impulse(P, i, nx, ny, alpha, beta):
     """Apply the projected Appendix rule for sphere i against an immovable wall (normal into the box)."""
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
@@ -107,7 +107,7 @@ def wall_impulse(P, i, nx, ny, alpha, beta):
     P[i, WY] += s * ty
 
 
-@njit(cache=True)
+@kernel
 def coulomb_capped_beta(beta0, mu, e, vn, vt, vz, reduced_k):
     """Walton's tangential restitution: min(β0, −1 + μ (1 + e) μ* K |v_n| / |v_c,t|).
 
@@ -121,13 +121,13 @@ def coulomb_capped_beta(beta0, mu, e, vn, vt, vz, reduced_k):
     return b if b < beta0 else beta0
 
 
-@njit(cache=True)
+@kernel
 def _pressed(an, vn_after, t_contact):
     """True if a normal relative acceleration ``an`` (< 0: pressing) brings a bounce back within t_contact."""
     return an < 0.0 and 2.0 * vn_after < -an * t_contact
 
 
-@njit(cache=True)
+@kernel
 def sustained_contact(P, i, j, nx, ny, vn_after, t_contact, t, tlast):
     """Merge a pair in sustained contact into a rigid doublet; True if it did.
 
@@ -170,7 +170,7 @@ def sustained_contact(P, i, j, nx, ny, vn_after, t_contact, t, tlast):
     return True
 
 
-@njit(cache=True)
+@kernel
 def sustained_wall_contact(P, i, nx, ny, vn_after, t_contact):
     """Stop a sphere pressed against a wall (the wall analogue of :func:`sustained_contact`).
 

@@ -29,7 +29,7 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
+from ..core.kernel import kernel
 
 from ..core.layout import (
     AX,
@@ -58,7 +58,7 @@ INF = math.inf
 ROLL_TOLERANCE = 1e-10
 
 
-@njit(cache=True)
+@kernel
 def _set_acc(P, i, ax, ay, bx, by):
     P[i, AX] = ax
     P[i, AY] = ay
@@ -67,7 +67,7 @@ def _set_acc(P, i, ax, ay, bx, by):
     P[i, BZ] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def slip_velocity(P, i):
     """(u_x, u_y, |u|, |v|, a|ω|) of row i; u = v − a ω × ẑ = (v_x − a ω_y, v_y + a ω_x)."""
     a = P[i, RADIUS]
@@ -79,7 +79,7 @@ def slip_velocity(P, i):
     return ux, uy, u, v, w
 
 
-@njit(cache=True)
+@kernel
 def snap_to_rolling(P, i):
     """Set the spin so that the sphere rolls exactly: a ω = ẑ × v, i.e. ω = (−v_y, v_x)/a."""
     a = P[i, RADIUS]
@@ -87,7 +87,7 @@ def snap_to_rolling(P, i):
     P[i, WY] = P[i, VX] / a
 
 
-@njit(cache=True)
+@kernel
 def stop(P, i, keep_spin):
     P[i, VX] = 0.0
     P[i, VY] = 0.0
@@ -96,7 +96,7 @@ def stop(P, i, keep_spin):
         P[i, WY] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def rolling_segment(P, i, v, decel):
     """Start a rolling segment (a ω = ẑ × v held) decelerating at ``decel`` m/s²; returns its duration."""
     snap_to_rolling(P, i)
@@ -111,7 +111,7 @@ def rolling_segment(P, i, v, decel):
 # ----------------------------------------------------------------------------- no substrate
 
 
-@njit(cache=True)
+@kernel
 def free_begin(P, i, params):
     _set_acc(P, i, 0.0, 0.0, 0.0, 0.0)
     ux, uy, u, v, w = slip_velocity(P, i)
@@ -122,7 +122,7 @@ def free_begin(P, i, params):
     return SLIP, LEDGER_KINETIC, INF
 
 
-@njit(cache=True)
+@kernel
 def free_end(P, i, phase, params):
     pass
 
@@ -141,7 +141,7 @@ class NoSubstrate(SubstrateModel):
 # ----------------------------------------------------------------------------- rolling only
 
 
-@njit(cache=True)
+@kernel
 def rolling_begin(P, i, params):
     decel = params[0]
     ux, uy, u, v, w = slip_velocity(P, i)
@@ -159,7 +159,7 @@ def rolling_begin(P, i, params):
     return SLIP, LEDGER_ROLLING, v / decel
 
 
-@njit(cache=True)
+@kernel
 def rolling_end(P, i, phase, params):
     stop(P, i, phase == SLIP)
 
@@ -167,7 +167,7 @@ def rolling_end(P, i, phase, params):
 # ----------------------------------------------------------------------------- rolling + kinetic
 
 
-@njit(cache=True)
+@kernel
 def rolling_kinetic_begin(P, i, params):
     decel = params[0]
     fk = params[1]  # μ_k g, m/s²
@@ -194,7 +194,7 @@ def rolling_kinetic_begin(P, i, params):
     return SLIP, LEDGER_KINETIC, u / (fk * (1.0 + a * k))
 
 
-@njit(cache=True)
+@kernel
 def rolling_kinetic_end(P, i, phase, params):
     if phase == SLIP:
         snap_to_rolling(P, i)

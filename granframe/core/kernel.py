@@ -1,0 +1,58 @@
+"""The decorator of every compiled function the event loop calls: numba without reference counting.
+
+numba manages array memory with reference counts (its runtime, NRT): each array handed to a
+function is counted up on entry and down on exit, with an atomic instruction each time. The event
+loop's arrays belong to the Python scheduler and outlive every call, so those counts buy nothing,
+and measured on this project's loop they took two thirds of its cycles. :func:`kernel` compiles a
+function without them.
+
+A kernel must not allocate: no ``np.empty``, ``np.array`` or other new arrays (numba refuses to
+compile one that does); scalars, tuples and indexing of the arrays it is given are all it needs.
+
+numba offers this only through its private option ``_nrt``. granframe uses it on the numba versions
+it was tested with (``TESTED_NUMBA``) and wherever the option exists; where it does not, kernels
+are compiled as ordinary ``numba.njit`` functions (the same results, a loop about 3× slower) and
+:data:`NRT_FREE` is False. ``tests/test_nrt_free.py`` fails if a compiled loop calls the runtime's
+reference counting, so a numba upgrade or a new kernel cannot bring it back unnoticed.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numba
+from numba.core.cpu import CPUTargetOptions
+
+#: numba versions (major, minor) on which NRT-free kernels were tested
+TESTED_NUMBA = ((0, 68),)
+
+#: True if kernels compile without reference counting on this numba
+NRT_FREE = hasattr(CPUTargetOptions, "_nrt")
+
+_NUMBA = tuple(int(p) for p in numba.__version__.split(".")[:2])
+if NRT_FREE and _NUMBA not in TESTED_NUMBA:
+    warnings.warn(f"granframe: numba {numba.__version__} is not among the versions its NRT-free kernels were "
+                  f"tested with ({', '.join('%d.%d' % v for v in TESTED_NUMBA)}); run tests/test_nrt_free.py",
+                  stacklevel=2)
+
+
+def kernel(func=None, **options):
+    """``numba.njit(cache=True, ...)`` without reference counting; use it as ``@kernel`` or ``@kernel(...)``.
+
+    ``options`` are passed to ``numba.njit`` (e.g. ``inline="always"``, ``cache=False``).
+    """
+    options.setdefault("cache", True)
+    if NRT_FREE:
+        options["_nrt"] = False
+    decorate = numba.njit(**options)
+    return decorate if func is None else decorate(func)
+
+
+def is_nrt_free(dispatcher) -> bool:
+    """True if a numba dispatcher was compiled without reference counting (by :func:`kernel`)."""
+    return dispatcher.targetoptions.get("_nrt", True) is False
+
+
+def uncached_kernel(func=None, **options):
+    """:func:`kernel` that is not cached on disk (for functions defined where they cannot be imported again)."""
+    return kernel(func, **{**options, "cache": False})

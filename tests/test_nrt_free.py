@@ -1,0 +1,97 @@
+"""The compiled event loop does no reference counting (see granframe.core.kernel).
+
+numba's reference counts cost two thirds of the loop's cycles before the kernels were compiled
+without them. These tests compile loops from scratch (numba cannot show the code of a function it
+loaded from its cache) in a subprocess with empty caches, and read the LLVM IR of ``run``, which
+holds every function it calls per event: no call to ``NRT_incref`` or ``NRT_decref`` may remain.
+They cover the built-in strategies; the plug-ins and the tutorial add their own compositions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import numpy as np
+import pytest
+
+import granframe as gf
+from granframe.core.kernel import NRT_FREE, kernel
+from granframe.engine.codegen import ReferenceCountingWarning
+
+#: compositions compiled by the test: (name, Python expression of (collision, substrate, boundary, periodic))
+COMPOSITIONS = {
+    "paper": "gf.VelocityDependentRestitution(), gf.RollingKineticFriction(), gf.Walls((S, S), alpha=0.9, beta=-0.85)",
+    "periodic_rolling": "gf.ConstantRestitution(0.8, 0.2), gf.RollingFriction(rolling_law='force'), gf.Periodic((S, S))",
+}
+
+_SCRIPT = """
+import json, re, sys
+import granframe as gf
+S = 0.02
+start = gf.lattice_state(36, size=(S, S), radius=0.001, rms_speed=0.3, seed=2)
+found = {}
+for name, expr in json.loads(sys.argv[1]).items():
+    sim = gf.Simulation(start, *eval(expr))
+    sim.run(max_events=200)
+    ir = "".join(sim.scheduler.mod.run.inspect_llvm().values())
+    found[name] = sorted(set(re.findall(r"call [^\\n]*@(NRT_(?:incref|decref))\\b", ir)))
+    found[name + ":size"] = len(ir)
+print(json.dumps(found))
+"""
+
+
+def loops_reference_counting(compositions: dict, tmp_path) -> dict:
+    """{name: NRT reference-counting functions called by the freshly compiled loop of each composition}."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "GRANFRAME_CACHE_DIR": str(tmp_path / "loops")}
+    out = subprocess.run([sys.executable, "-c", _SCRIPT, json.dumps(compositions)], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_this_numba_compiles_kernels_without_reference_counting():
+    assert NRT_FREE, "numba has no _nrt option any more: see granframe/core/kernel.py"
+
+
+def test_builtin_loops_call_no_reference_counting(tmp_path):
+    found = loops_reference_counting(COMPOSITIONS, tmp_path)
+    for name in COMPOSITIONS:
+        assert found[name + ":size"] > 10_000, "the loop's LLVM IR was not available (loaded from a cache?)"
+        assert found[name] == [], f"{name}: the event loop calls {found[name]}"
+
+
+def test_a_plain_njit_kernel_is_named_in_a_warning():
+    from numba import njit
+
+    from granframe.physics.collision import ConstantRestitution
+    from granframe.physics.impulse import pair_impulse
+
+    @njit
+    def counted_pair(P, i, j, nx, ny, t, tlast, params):
+        pair_impulse(P, i, j, nx, ny, 1.0, -1.0)
+
+    class Counted(ConstantRestitution):
+        def kernels(self):
+            return {**super().kernels(), "pair": counted_pair}
+
+    start = gf.lattice_state(4, size=(0.02, 0.02), radius=0.001, rms_speed=0.3, seed=1)
+    with pytest.warns(ReferenceCountingWarning, match="collision_pair.*counted_pair.*granframe.plugin.kernel"):
+        sim = gf.Simulation(start, Counted(), gf.NoSubstrate(), gf.Walls((0.02, 0.02)))
+    sim.run(max_events=50)
+    assert sim.event_counts["pair"] + sim.event_counts["wall"] > 0
+
+
+def test_a_kernel_that_allocates_is_refused():
+    @kernel(cache=False)
+    def allocates(n):
+        return np.zeros(n)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(Exception, match="(?i)nrt"):
+            allocates(3)

@@ -1,0 +1,81 @@
+"""Bit-exact trajectories: fixed runs must reproduce the stored digests exactly.
+
+The engine may be restructured and made faster, but the trajectory of a given start and physics
+must not change by a single bit. Each case below is a fixed run; its digest (SHA-256 of the final
+particle table, the event counts, the ledger and the stop time) is stored in
+``tests/data/trajectory_digests.json``. A deliberate change of the physics regenerates them, and
+only then::
+
+    python tests/test_trajectory_digest.py --regenerate
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import granframe as gf
+
+DIGESTS = Path(__file__).with_name("data") / "trajectory_digests.json"
+
+
+def _paper_friction():
+    start = gf.lattice_state(200, size=(0.12, 0.12), radius=0.0025, rms_speed=0.4, seed=3)
+    sim = gf.Simulation(start, gf.VelocityDependentRestitution(), gf.RollingKineticFriction(),
+                        gf.Walls((0.12, 0.12), alpha=0.9, beta=-0.85))
+    sim.run(until_rest=True)
+    return sim
+
+
+def _elastic_periodic():
+    side = math.sqrt(400 * math.pi * 0.5e-3**2 / 0.3)
+    start = gf.lattice_state(400, size=(side, side), radius=0.5e-3, rms_speed=1.0, seed=5)
+    sim = gf.Simulation(start, gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)))
+    sim.run(max_events=30_000)
+    return sim
+
+
+def _unequal_rough():
+    rng = np.random.default_rng(11)
+    n = 120
+    radius = rng.uniform(0.0015, 0.0035, n)
+    start = gf.lattice_state(n, size=(0.15, 0.15), radius=0.0035, rms_speed=0.5, seed=7)
+    state = gf.State(start.positions, start.velocities, radius=radius)
+    sim = gf.Simulation(state, gf.ConstantRestitution(0.8, 0.3), gf.RollingFriction(mu_r=0.01),
+                        gf.Walls((0.15, 0.15), alpha=0.7, beta=0.1))
+    sim.run(until=1.5)
+    return sim
+
+
+CASES = {"paper_friction": _paper_friction, "elastic_periodic": _elastic_periodic, "unequal_rough": _unequal_rough}
+
+
+def digest(sim) -> str:
+    state = sim.state
+    h = hashlib.sha256()
+    for array in (state.positions, state.velocities, state.spins, state.spin_z, state.phase):
+        h.update(np.ascontiguousarray(array, dtype=array.dtype).tobytes())
+    h.update(json.dumps(sim.event_counts, sort_keys=True).encode())
+    h.update(np.array([sim.ledger[k] for k in sorted(sim.ledger)]).tobytes())
+    h.update(np.array([sim.time]).tobytes())
+    return h.hexdigest()
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_trajectory_is_bit_identical(case):
+    stored = json.loads(DIGESTS.read_text())
+    assert digest(CASES[case]()) == stored[case], f"{case}: the trajectory changed (see this file's docstring)"
+
+
+if __name__ == "__main__":
+    if "--regenerate" not in sys.argv:
+        sys.exit("usage: python tests/test_trajectory_digest.py --regenerate")
+    DIGESTS.parent.mkdir(exist_ok=True)
+    DIGESTS.write_text(json.dumps({name: digest(make()) for name, make in sorted(CASES.items())}, indent=1) + "\n")
+    print(DIGESTS.read_text())
