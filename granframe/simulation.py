@@ -8,7 +8,7 @@ from typing import Callable
 import numpy as np
 
 from .core import layout as L
-from .engine import status as S
+from .engine import scheduler as S
 from .core.errors import InelasticCollapseError
 from .core.state import State
 from .engine.scheduler import Scheduler
@@ -45,6 +45,11 @@ def check_overlaps(state: State, boundary: Boundary) -> None:
                          f"(allowed: at most {OVERLAP_TOLERANCE:g} of the contact distance {sigma[k]:g} m)")
 
 
+def _is_real(value) -> bool:
+    """True for a real number (int or float, NumPy's included), not a bool or a string."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 class Observer:
     """A callback ``f(sim)`` called at exact times (``every`` s, or the given ``times``)."""
 
@@ -52,11 +57,13 @@ class Observer:
                  index: int = 0):
         if (every is None) == (times is None):
             raise ValueError("Observer needs exactly one of every= (s) or times= (s)")
-        if every is not None and not every > 0:
-            raise ValueError(f"Observer.every = {every!r} is out of range: allowed every > 0 (s)")
+        if every is not None and not (_is_real(every) and 0 < every < math.inf):
+            raise ValueError(f"Observer.every = {every!r} is out of range: allowed 0 < every < inf (s)")
         self.callback = callback
         self.every = every
         self.times = None if times is None else np.sort(np.asarray(times, dtype=float))
+        if self.times is not None and not np.all(np.isfinite(self.times)):
+            raise ValueError(f"Observer.times = {times!r}: every sampling time must be a finite number (s)")
         if not (isinstance(index, (int, np.integer)) and index >= 0):
             raise ValueError(f"Observer.index = {index!r} is out of range: allowed integer index ≥ 0")
         self._k = int(index)
@@ -105,7 +112,7 @@ class Simulation:
             raise ValueError(f"collapse_dt = {collapse_dt!r} is out of range: allowed collapse_dt ≥ 0 (s)")
         if not (isinstance(collapse_count, int) and collapse_count >= 1):
             raise ValueError(f"collapse_count = {collapse_count!r} is out of range: allowed integer ≥ 1")
-        if not 0 <= stop_ratio < 1:
+        if not (_is_real(stop_ratio) and 0 <= stop_ratio < 1):
             raise ValueError(f"stop_ratio = {stop_ratio!r} is out of range: allowed 0 ≤ stop_ratio < 1")
         if not math.isfinite(time):
             raise ValueError(f"time = {time!r} is out of range: allowed a finite start time (s)")
@@ -154,9 +161,11 @@ class Simulation:
 
     def _snapshot(self):
         """(state, ledger) at :attr:`time`, computed once per time (not to be edited)."""
-        if self._snap is None or self._snap[0] != self.time:
+        # events at the same time (a collision, its segment starts) change the state but not the clock
+        key = (self.time, int(self.scheduler.counts.sum()))
+        if self._snap is None or self._snap[0] != key:
             table, phase, ledger = self.scheduler.snapshot(self.time)
-            self._snap = (self.time, State.from_table(table, phase), ledger)
+            self._snap = (key, State.from_table(table, phase), ledger)
         return self._snap[1], self._snap[2]
 
     @property
@@ -180,6 +189,17 @@ class Simulation:
         self.initial_energy = float(saved["initial_energy"])
         self.total_energy = float(saved["total_energy"])
         self._snap = None
+
+    @property
+    def conserves_energy(self) -> bool:
+        """True if no strategy of this simulation can remove kinetic energy (it can never come to rest)."""
+        rules = (self.collision, self.substrate, self.boundary, self.boundary.wall_rule or self.collision)
+        return all(s.conserves_energy for s in rules)
+
+    @property
+    def collapse_possible(self) -> bool:
+        """False if every collision is elastic: an inelastic collapse cannot happen, and is not looked for."""
+        return not (self.collision.conserves_energy and (self.boundary.wall_rule or self.collision).conserves_energy)
 
     @property
     def n(self) -> int:
@@ -234,7 +254,7 @@ class Simulation:
     # ------------------------------------------------------------------ running
     def run(self, until: float | None = None, *, until_rest: bool = False, max_events: int | None = None,
             stop_ratio: float | None = None) -> str:
-        """Advance the simulation; returns the reason it stopped (``engine.status.NAMES``).
+        """Advance the simulation; returns the reason it stopped (``engine.scheduler.NAMES``).
 
         ``until`` — stop at exactly this time (s). ``until_rest`` — stop when every sphere rests or
         the kinetic energy falls below ``stop_ratio`` × the initial kinetic energy (at the first
@@ -243,11 +263,18 @@ class Simulation:
         """
         if until is None and not until_rest and max_events is None:
             raise ValueError("run() needs until=, until_rest=True or max_events=")
+        if until is not None and not _is_real(until):
+            raise TypeError(f"until = {until!r} must be a number (s)")
         target = math.inf if until is None else float(until)
         if not target >= self.time:
             raise ValueError(f"until = {until!r} is out of range: allowed until ≥ current time {self.time!r} s")
         if max_events is not None and not (isinstance(max_events, (int, np.integer)) and max_events >= 1):
             raise ValueError(f"max_events = {max_events!r} is out of range: allowed integer max_events ≥ 1")
+        if stop_ratio is not None and not (_is_real(stop_ratio) and 0 <= stop_ratio < 1):
+            raise ValueError(f"stop_ratio = {stop_ratio!r} is out of range: allowed 0 ≤ stop_ratio < 1")
+        if until_rest and until is None and max_events is None and self.conserves_energy:
+            raise ValueError("until_rest = True can never stop: no strategy of this simulation removes energy "
+                             "(elastic collisions, no substrate friction); give until= or max_events=")
         ratio = self.stop_ratio if stop_ratio is None else float(stop_ratio)
         stop_energy = ratio * self.initial_energy if until_rest else -1.0
         budget = math.inf if max_events is None else int(max_events)

@@ -252,7 +252,7 @@ def plain(value):
         kind = strategy_kind(type(value))
         out = {STRATEGY_KEY: registered_name(kind, type(value))}
         for f in attrs.fields(type(value)):
-            if f.init:
+            if f.init and getattr(value, f.name) is not None:  # None: not given (e.g. Walls.alpha with a rule)
                 out[f.name] = plain(getattr(value, f.name))
         return out
     if attrs.has(type(value)):

@@ -8,6 +8,8 @@ from . import layout as L
 
 STEEL_DENSITY = 7850.0  #: kg/m³, used when no mass is given
 SOLID_SPHERE = 0.4  #: I = q m a² with q = 2/5
+#: speeds (|v| and a|ω|) must stay below the speed of light, m/s: anything faster is a unit mistake
+MAX_SPEED = 299_792_458.0
 
 
 def _per_particle(name, value, n):
@@ -66,7 +68,18 @@ class State:
         self.table[:, L.VX : L.VY + 1] = _vectors("velocities", velocities, n)
         self.table[:, L.WX : L.WY + 1] = _vectors("spins", spins, n)
         if spin_z is not None:
-            self.table[:, L.WZ] = _per_particle("spin_z", spin_z, n)
+            wz = _per_particle("spin_z", spin_z, n)
+            if not np.all(np.isfinite(wz)):
+                k = int(np.flatnonzero(~np.isfinite(wz))[0])
+                raise ValueError(f"spin_z[{k}] = {wz[k]!r} is not finite (rad/s)")
+            self.table[:, L.WZ] = wz
+        for name, speed in (("velocities", np.hypot(*self.table[:, L.VX:L.VY + 1].T)),
+                            ("spins", a * np.hypot(*self.table[:, L.WX:L.WY + 1].T)),
+                            ("spin_z", a * np.abs(self.table[:, L.WZ]))):
+            if np.any(speed >= MAX_SPEED):
+                k = int(np.flatnonzero(speed >= MAX_SPEED)[0])
+                raise ValueError(f"{name}[{k}]: a speed of {speed[k]:.3g} m/s is out of range: allowed below "
+                                 f"{MAX_SPEED:.6g} m/s (|v|, and a|ω| for spins; check the units: m/s, rad/s)")
         self.table[:, L.RADIUS] = a
         self.table[:, L.MASS] = m
         self.table[:, L.INERTIA] = q * m * a * a

@@ -27,7 +27,7 @@ from numba.core.registry import CPUDispatcher
 
 from .. import __version__
 from ..core.kernel import NRT_FREE, is_nrt_free
-from ..physics.base import KernelSource
+from ..physics.base import KernelSource, is_index
 
 _TEMPLATE = Path(__file__).with_name("loop.py")
 _PACKAGE = Path(__file__).resolve().parents[1]
@@ -61,7 +61,7 @@ def _importable(func) -> tuple[str, str] | None:
 
 
 #: the sources a compiled loop can depend on (kernel modules outside these are hashed one by one)
-_ENGINE_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py")
+_ENGINE_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py", "plugin.py")
 
 
 def _package_digest() -> str:
@@ -95,6 +95,9 @@ def loop_module(kernels: dict[str, object]):
         cacheable &= _emit(alias, kernels[alias], lines, defs, digest)
     if not cacheable:
         lines.insert(0, "from granframe.engine.codegen import dynamic_kernel as _dynamic_kernel\n")
+    if defs:
+        # KernelSource code sees the plug-in surface, as documented in granframe.plugin
+        lines.insert(0, "from collections import namedtuple as _namedtuple\nfrom granframe.plugin import *  # noqa: F403\n")
     template = _TEMPLATE.read_text()
     head, rest = template.split(_START)
     _, tail = rest.split(_END)
@@ -131,13 +134,19 @@ def _warn_counted(alias, what):
 
 def _emit(alias, func, lines, defs, digest) -> bool:
     """Bind ``alias`` to ``func`` in the generated module; False if the result cannot be cached."""
+    if is_index(func):
+        fields = " ".join(func._fields)
+        line = f"{alias} = _namedtuple({type(func).__name__!r}, {fields!r})(*{tuple(func)!r})\n"
+        lines.append(line)
+        digest.update(line.encode())
+        return True
     if isinstance(func, KernelSource):
         ok = True
         names = {}
         for key in sorted(func.uses):
             names[key] = f"{alias}__{key}"
             ok &= _emit(names[key], func.uses[key], lines, defs, digest)
-        code = textwrap.dedent(func.code).strip("\n").format(name=alias, **names) + "\n"
+        code = func.text(alias, names)
         if NRT_FREE and "@njit" in code:
             _warn_counted(alias, "its KernelSource code is decorated with @njit")
         defs.append(code)

@@ -13,11 +13,11 @@ import math
 import numpy as np
 
 from ..core import layout as L
+from ..core.roots import first_contact
 from ..physics.base import KernelSource
 from .scheduler import Scheduler
-from . import status as S
-from .compiled import kernel_map, wall_rule_of
-from ..core.roots import first_contact
+from . import scheduler as S
+from .compiled import kernel_map, parameter_arrays
 
 
 class ReferenceScheduler(Scheduler):
@@ -32,10 +32,10 @@ class ReferenceScheduler(Scheduler):
         self.tlast = np.full(n, -np.inf)
         self.rapid = np.zeros(n, dtype=np.int64)
         self.ledger = np.zeros(L.NLEDGER)
-        self.counts = np.zeros(L.NEVENT, dtype=np.int64)
+        self.event_counts = np.zeros(L.NEVENT, dtype=np.int64)
         self.kernels_of(sim)
-        self.collapse = ()
-        self.last_event = None
+        self.collapse = np.array([-1, -1])
+        self.last = np.array([-1, -1, -1])  # kind (layout.EV_*), i, j
         for i in range(n):
             self._begin(i, sim.time)
 
@@ -48,12 +48,11 @@ class ReferenceScheduler(Scheduler):
         self.begin, self.end = k["substrate_begin"], k["substrate_end"]
         self.wall_time, self.wall_normal, self.image = (
             k["boundary_wall_time"], k["boundary_wall_normal"], k["boundary_image"])
-        wall_rule = wall_rule_of(sim.collision, sim.boundary)
-        self.params = (sim.collision.params(), wall_rule.params(), sim.substrate.params(), sim.boundary.params())
+        self.params = parameter_arrays(sim.collision, sim.substrate, sim.boundary)
         self.periodic = sim.boundary.periodic
         self.size = sim.boundary.size
         self.collapse_dt = sim.collapse_dt
-        self.collapse_count = sim.collapse_count
+        self.collapse_count = sim.collapse_count if sim.collapse_possible else math.inf
 
     # ------------------------------------------------------------------ helpers
     def _energy(self, i):
@@ -150,7 +149,7 @@ class ReferenceScheduler(Scheduler):
                 e0 = self._energy(i) + self._energy(j)
                 self.pair_rule(P, i, j, dx / r, dy / r, t, self.tlast, self.params[0])
                 self.ledger[L.LEDGER_PAIR] += e0 - self._energy(i) - self._energy(j)
-                self.counts[L.EV_PAIR] += 1
+                self.event_counts[L.EV_PAIR] += 1
                 hit = (i, j)
             elif kind == "wall":
                 i, wall = who
@@ -158,7 +157,7 @@ class ReferenceScheduler(Scheduler):
                 e0 = self._energy(i)
                 self.wall_rule(P, i, nx, ny, t, self.tlast, self.params[1])
                 self.ledger[L.LEDGER_WALL] += e0 - self._energy(i)
-                self.counts[L.EV_WALL] += 1
+                self.event_counts[L.EV_WALL] += 1
                 hit = (i,)
             else:
                 (i,) = who
@@ -173,12 +172,12 @@ class ReferenceScheduler(Scheduler):
                 self._begin(k, t)
             if kind == "end":
                 name = L.EV_STOP if self.phase[who[0]] == L.REST else L.EV_SLIP_END
-                self.counts[name] += 1
-                self.last_event = (L.EVENT_NAMES[name], who[0], -1)
+                self.event_counts[name] += 1
+                self.last[:] = (name, who[0], -1)
             else:
-                self.last_event = (L.EVENT_NAMES[L.EV_PAIR if kind == "pair" else L.EV_WALL], *who)
+                self.last[:] = (L.EV_PAIR if kind == "pair" else L.EV_WALL, *who)
             if any(self.rapid[k] > self.collapse_count for k in hit):
-                self.collapse = hit
+                self.collapse[:] = (*hit, -1)[:2]
                 return S.COLLAPSE, t, done
             if stop_at_rest and np.all(self.phase == L.REST):
                 return S.ALL_REST, t, done
@@ -190,8 +189,30 @@ class ReferenceScheduler(Scheduler):
         return bool(np.all(self.phase == L.REST))
 
     @property
+    def counts(self) -> np.ndarray:
+        return self.event_counts
+
+    @property
+    def last_event(self):
+        kind, i, j = (int(v) for v in self.last)
+        return None if kind < 0 else (L.EVENT_NAMES[kind], i, j)
+
+    @property
     def collapse_particles(self):
-        return tuple(self.collapse)
+        return tuple(int(k) for k in self.collapse if k >= 0)
+
+    #: the scheduler's complete dynamic state (saved in checkpoints)
+    STATE_ARRAYS = ("P", "phase", "chan", "tlast", "rapid", "ledger", "event_counts", "collapse", "last")
+
+    def arrays(self) -> dict:
+        return {name: getattr(self, name).copy() for name in self.STATE_ARRAYS}
+
+    def load_arrays(self, arrays: dict) -> None:
+        missing = [name for name in self.STATE_ARRAYS if name not in arrays]
+        if missing:
+            raise ValueError(f"not a reference-scheduler state: missing arrays {', '.join(missing)}")
+        for name in self.STATE_ARRAYS:
+            setattr(self, name, np.array(arrays[name], copy=True))
 
     def snapshot(self, t):
         P = self.P.copy()

@@ -1,8 +1,8 @@
-"""Abstract strategy interfaces: what the event loop asks of the physics.
+"""The strategy interfaces: what the event loop asks of the physics, and named kernel parameters.
 
-The event loop (``granframe.engine``) knows no concrete physics. It is composed from three
+The event loop (:mod:`granframe.engine`) knows no concrete physics. It is composed from three
 strategy objects, each an attrs class that holds validated parameters (SI units) and hands the
-loop a few compiled kernels plus a flat ``float64`` parameter array:
+loop a few compiled kernels plus a float64 parameter array:
 
 * :class:`CollisionRule` maps pre-collision velocities and spins to post-collision ones.
 * :class:`SubstrateModel` owns the motion between events: the phase of each sphere, its constant
@@ -10,10 +10,18 @@ loop a few compiled kernels plus a flat ``float64`` parameter array:
 * :class:`Boundary` owns the box: wall contact times, wall normals, minimum-image displacement and
   periodic images. Walls carry their own :class:`CollisionRule`.
 
-Kernels operate on the particle table ``P`` (see :mod:`granframe.core.layout`) in place. They must be
-``numba.njit`` functions (ideally ``cache=True``, defined at module level in an importable file) to
-run in the compiled loop; plain Python functions with the same signatures run in the pure-Python
-reference scheduler. The kernel signatures are:
+**Parameters by name.** A strategy's kernel parameters are its fields declared with
+:func:`parameter` (a float with units and a doc string), then the values it derives from them
+(:attr:`Strategy.derived`, computed by :meth:`Strategy.derive`), then at most one nested strategy's
+parameters (:func:`nested`). :meth:`Strategy.params` lays them out in one float64 array and
+:meth:`Strategy.index` names the position of each: a kernel module writes
+``PAR = MyRule.index()`` once and reads ``params[PAR.alpha]``, never a literal index. A subclass
+appends its own parameters after its base's, so the base's kernels keep working.
+
+**Kernels** operate on the particle table ``P`` (see :mod:`granframe.core.layout`) in place. To run
+in the compiled loop they are functions decorated with :func:`granframe.core.kernel.kernel` (numba,
+no reference counting), defined at module level in an importable file; plain Python functions with
+the same signatures run in the pure-Python reference scheduler. The kernel signatures are:
 
 CollisionRule
     ``pair(P, i, j, nx, ny, t, tlast, params) -> None`` — sphere ``i`` and ``j`` touch; ``(nx, ny)``
@@ -42,12 +50,40 @@ Boundary
 from __future__ import annotations
 
 import abc
-from typing import Callable
+import collections
+import math
+import textwrap
+from typing import Callable, ClassVar
 
 import attrs
 import numpy as np
 
+from ..core.kernel import uncached_kernel
+from ..core.validation import to_float
+
 KernelMap = dict[str, Callable]
+
+
+def parameter(default=attrs.NOTHING, *, units: str, doc: str, validator=None, converter=to_float):
+    """A kernel parameter: an attrs field holding a float, with its SI units ("1" if none) and a doc string."""
+    return attrs.field(default=default, converter=converter, validator=validator,
+                       metadata={"units": units, "doc": doc, "kernel": True})
+
+
+def setting(default=attrs.NOTHING, *, doc: str, units: str | None = None, **field_options):
+    """A strategy field that the kernels do not read as such (a choice, a size, a wall rule), with its doc."""
+    return attrs.field(default=default, metadata={"units": units, "doc": doc}, **field_options)
+
+
+def nested(default=attrs.NOTHING, *, doc: str, kind=None, **field_options):
+    """A strategy inside a strategy (a wrapper's inner rule) whose parameters follow the outer ones.
+
+    ``params()`` appends them, and ``index()`` names where they start: the wrapper hands
+    ``params[PAR.<field>:]`` to the inner kernels. A strategy has at most one nested strategy.
+    """
+    validator = attrs.validators.instance_of(kind) if kind is not None else None
+    return attrs.field(default=default, validator=validator,
+                       metadata={"units": None, "doc": doc, "kernel": "nested"}, **field_options)
 
 
 @attrs.frozen
@@ -56,52 +92,121 @@ class KernelSource:
 
     ``code`` defines one function named ``{name}`` (a format placeholder) decorated with
     ``@kernel``; every kernel it calls is a placeholder too, bound in ``uses``
-    (``{placeholder: kernel}``, each a numba function or another KernelSource). The code generator
-    pastes the text into the generated loop module with the placeholders replaced by imported
-    names, so a wrapper around any rule is compiled into the loop and cached like a built-in.
-    Example (a rule that is elastic for slow impacts, else defers to ``inner``)::
+    (``{placeholder: value}``, each a compiled kernel, another KernelSource, or a parameter index
+    from :meth:`Strategy.index`). The code generator pastes the text into the generated loop module
+    with the placeholders replaced by the names it binds, so a wrapper around any rule is compiled
+    into the loop and cached like a built-in. Example (a rule that is elastic for slow impacts,
+    else defers to ``inner``; its fields ``threshold = parameter(...)``, ``inner = nested(...)``)::
 
         KernelSource('''
         @kernel
         def {name}(P, i, j, nx, ny, t, tlast, params):
-            if ...:
+            if ... < params[{par}.threshold]:
                 {elastic}(P, i, j, nx, ny, 1.0, -1.0)
             else:
-                {inner}(P, i, j, nx, ny, t, tlast, params[1:])
-        ''', uses={"elastic": pair_impulse, "inner": rule.kernels()["pair"]})
+                {inner}(P, i, j, nx, ny, t, tlast, params[{par}.inner:])
+        ''', uses={"elastic": pair_impulse, "inner": rule.kernels()["pair"], "par": MyRule.index()})
     """
 
     code: str
     uses: dict = attrs.field(factory=dict)
 
+    def text(self, name: str, names: dict) -> str:
+        """The code with ``{name}`` and every placeholder replaced by the given names."""
+        return textwrap.dedent(self.code).strip("\n").format(name=name, **names) + "\n"
+
     def build(self):
         """Compile this kernel on its own (not cached): for direct calls and the reference scheduler."""
-        import textwrap
-
-        from ..core.kernel import uncached_kernel
+        from .. import plugin  # the names KernelSource code sees (the module sits above physics)
 
         names = {key: f"_use_{key}" for key in self.uses}
-        namespace = {"kernel": uncached_kernel, "np": np, "math": __import__("math")}
-        for key, func in self.uses.items():
-            namespace[names[key]] = func.build() if isinstance(func, KernelSource) else func
-        src = textwrap.dedent(self.code).format(name="_kernel", **names)
-        exec(compile(src, "<granframe.KernelSource>", "exec"), namespace)
+        namespace = {name: getattr(plugin, name) for name in plugin.__all__}
+        namespace.update({"kernel": uncached_kernel, "np": np, "math": math})
+        for key, value in self.uses.items():
+            namespace[names[key]] = value.build() if isinstance(value, KernelSource) else value
+        exec(compile(self.text("_kernel", names), "<granframe.KernelSource>", "exec"), namespace)
         return namespace["_kernel"]
 
 
+def is_index(value) -> bool:
+    """True for a parameter index (a namedtuple of ints, as :meth:`Strategy.index` returns)."""
+    return isinstance(value, tuple) and hasattr(value, "_fields") and all(isinstance(v, int) for v in value)
+
+
 class Strategy(abc.ABC):
-    """A physics component: validated parameters plus compiled kernels."""
+    """A physics component: validated, named parameters (SI units) plus compiled kernels."""
 
     #: kernel roles this kind of strategy must provide
-    roles: tuple[str, ...] = ()
+    roles: ClassVar[tuple[str, ...]] = ()
+    #: kernel parameters derived from the fields: name -> number of float64 values (1 for a scalar)
+    derived: ClassVar[dict[str, int]] = {}
 
     @abc.abstractmethod
     def kernels(self) -> KernelMap:
         """Return ``{role: kernel}`` for every role in :attr:`roles`."""
 
-    @abc.abstractmethod
+    def derive(self) -> dict:
+        """Values of the :attr:`derived` parameters (floats, or 1-D arrays of the declared sizes)."""
+        return {}
+
+    @property
+    def conserves_energy(self) -> bool:
+        """True if this strategy can never remove kinetic energy (False unless a strategy knows better)."""
+        return False
+
+    @classmethod
+    def parameter_layout(cls) -> list[tuple[str, int, str]]:
+        """``(name, size, source)`` of every kernel parameter in array order; source is "field",
+        "derived" or "nested" (the nested strategy's block, size −1: it runs to the end)."""
+        layout: list[tuple[str, int, str]] = []
+        seen: set[str] = set()
+        inner = []
+        for klass in reversed(cls.__mro__):
+            if not (attrs.has(klass) or "derived" in vars(klass)):
+                continue
+            for f in (attrs.fields(klass) if attrs.has(klass) else ()):
+                if f.name in seen:
+                    continue
+                seen.add(f.name)
+                role = f.metadata.get("kernel")
+                if role is True:
+                    layout.append((f.name, 1, "field"))
+                elif role == "nested":
+                    inner.append((f.name, -1, "nested"))
+            for name, size in vars(klass).get("derived", {}).items():
+                layout.append((name, int(size), "derived"))
+        if len(inner) > 1:
+            raise TypeError(f"{cls.__name__} has {len(inner)} nested strategies; at most one is allowed")
+        return layout + inner
+
+    @classmethod
+    def index(cls):
+        """A namedtuple of the position of each kernel parameter in :meth:`params` (for ``PAR = Cls.index()``)."""
+        if "_index" not in vars(cls):
+            names, offsets, at = [], [], 0
+            for name, size, _ in cls.parameter_layout():
+                names.append(name)
+                offsets.append(at)
+                at += max(size, 0)
+            cls._index = collections.namedtuple(f"{cls.__name__}Index", names or ["_empty"])(*(offsets or [0]))
+        return cls._index
+
     def params(self) -> np.ndarray:
-        """Return the flat float64 parameter array handed to the kernels (SI units)."""
+        """The flat float64 parameter array handed to the kernels (SI units), laid out by :meth:`index`."""
+        derived = self.derive()
+        out = []
+        for name, size, source in self.parameter_layout():
+            if source == "field":
+                out.append(np.array([getattr(self, name)], dtype=np.float64))
+            elif source == "derived":
+                value = np.atleast_1d(np.asarray(derived[name], dtype=np.float64))
+                if value.shape != (size,):
+                    raise ValueError(f"{type(self).__name__}.derive()[{name!r}] has shape {value.shape}, "
+                                     f"declared size {size}")
+                out.append(value)
+            else:
+                out.append(np.asarray(getattr(self, name).params(), dtype=np.float64))
+        return np.concatenate(out) if out else np.zeros(1)
 
     def describe(self) -> dict:
         """Parameters as a plain dict (for output metadata and configs)."""

@@ -12,8 +12,8 @@ from ..core.kernel import kernel
 
 from ..core.roots import first_contact
 from ..core.layout import APPROACH_FLOOR, AX, AY, RADIUS, TLOC, VX, VY, X, Y
-from .base import Boundary, CollisionRule
 from ..core.validation import in_range, to_float
+from .base import Boundary, CollisionRule, setting
 from .collision import ConstantRestitution
 
 INF = math.inf
@@ -54,8 +54,8 @@ def _check_inside_rectangle(positions, radius, size, periodic):
 
 @kernel
 def box_wall_time(P, i, t_from, t_to, params):
-    lx = params[0]
-    ly = params[1]
+    lx = params[BOX.lx]
+    ly = params[BOX.ly]
     t0 = P[i, TLOC]
     lo = t_from - t0
     hi = t_to - t0
@@ -119,33 +119,49 @@ def identity_image(dx, dy, params):
     return dx, dy
 
 
+class Rectangle(Boundary):
+    """A box ``[0, Lx] × [0, Ly]`` (m); its kernels read the side lengths ``lx``, ``ly``."""
+
+    derived = {"lx": 1, "ly": 1}
+
+    def derive(self):
+        return {"lx": self.size[0], "ly": self.size[1]}
+
+
 @attrs.define(frozen=True)
-class Walls(Boundary):
+class Walls(Rectangle):
     """Rectangular box ``[0, Lx] × [0, Ly]`` (m) closed by immovable walls.
 
     Wall collisions use ``rule`` (any :class:`~granframe.physics.base.CollisionRule`; its ``wall``
-    kernel); by default ``ConstantRestitution(alpha, beta)``. ``Walls(size, alpha=1, beta=-1)`` are
-    elastic, smooth walls. The paper uses α_w = α_p, β_w = β_p (constant).
+    kernel); without one, ``ConstantRestitution(alpha, beta)``. ``Walls(size, alpha=1, beta=-1)``
+    are elastic, smooth walls. ``alpha``/``beta`` and ``rule`` exclude each other. The paper uses
+    α_w = α_p, β_w = β_p (constant).
     """
 
-    size: tuple = attrs.field(converter=_size, validator=_check_size)
-    alpha: float = attrs.field(default=1.0, converter=to_float, validator=in_range(0.0, 1.0))
-    beta: float = attrs.field(default=-1.0, converter=to_float, validator=in_range(-1.0, 1.0))
-    rule: CollisionRule = attrs.field(
-        default=attrs.Factory(lambda self: ConstantRestitution(self.alpha, self.beta), takes_self=True),
-        validator=attrs.validators.instance_of(CollisionRule),
-    )
+    size: tuple = setting(converter=_size, validator=_check_size, units="m", doc="box side lengths (Lx, Ly)")
+    alpha: float = setting(1.0, converter=to_float, validator=in_range(0.0, 1.0), units="1",
+                           doc="normal restitution α_w of the default wall rule (not with rule)")
+    beta: float = setting(-1.0, converter=to_float, validator=in_range(-1.0, 1.0), units="1",
+                          doc="tangential restitution β_w of the default wall rule (not with rule)")
+    rule: CollisionRule | None = setting(None, validator=attrs.validators.optional(
+        attrs.validators.instance_of(CollisionRule)), doc="collision rule at the walls (default: alpha, beta)")
     periodic = False
+
+    def __attrs_post_init__(self):
+        if self.rule is not None and (self.alpha, self.beta) != (1.0, -1.0):
+            raise ValueError(f"Walls: alpha = {self.alpha!r}, beta = {self.beta!r} set the default wall rule and cannot "
+                             f"be combined with rule = {self.rule!r}: give the rule its own restitutions")
 
     @property
     def wall_rule(self):
-        return self.rule
+        return self.rule if self.rule is not None else ConstantRestitution(self.alpha, self.beta)
 
     def kernels(self):
         return {"wall_time": box_wall_time, "wall_normal": box_wall_normal, "image": identity_image}
 
-    def params(self):
-        return np.array(self.size, dtype=np.float64)
+    @property
+    def conserves_energy(self) -> bool:
+        return self.wall_rule.conserves_energy
 
     def check_inside(self, positions, radius):
         _check_inside_rectangle(positions, radius, self.size, False)
@@ -161,23 +177,27 @@ def no_wall_time(P, i, t_from, t_to, params):
 
 @kernel
 def minimum_image(dx, dy, params):
-    lx = params[0]
-    ly = params[1]
+    lx = params[BOX.lx]
+    ly = params[BOX.ly]
     return dx - lx * np.rint(dx / lx), dy - ly * np.rint(dy / ly)
 
 
 @attrs.define(frozen=True)
-class Periodic(Boundary):
+class Periodic(Rectangle):
     """Periodic box ``[0, Lx) × [0, Ly)`` (m): no walls, minimum-image pair distances."""
 
-    size: tuple = attrs.field(converter=_size, validator=_check_size)
+    size: tuple = setting(converter=_size, validator=_check_size, units="m", doc="box side lengths (Lx, Ly)")
     periodic = True
 
     def kernels(self):
         return {"wall_time": no_wall_time, "wall_normal": box_wall_normal, "image": minimum_image}
 
-    def params(self):
-        return np.array(self.size, dtype=np.float64)
+    @property
+    def conserves_energy(self) -> bool:
+        return True
 
     def check_inside(self, positions, radius):
         _check_inside_rectangle(positions, radius, self.size, True)
+
+
+BOX = Rectangle.index()

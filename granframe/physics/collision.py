@@ -8,12 +8,13 @@ restitution) are chosen for each collision.
 import math
 
 import attrs
-import numpy as np
+
+from ..core.constants import G_STANDARD
 from ..core.kernel import kernel
 
 from ..core.layout import INERTIA, MASS, RADIUS
-from .base import CollisionRule
-from ..core.validation import to_float, in_range, positive
+from ..core.validation import in_range, positive
+from .base import CollisionRule, parameter
 from .impulse import (
     coulomb_capped_beta,
     pair_contact_velocity,
@@ -24,21 +25,24 @@ from .impulse import (
     wall_impulse,
 )
 
-G_STANDARD = 9.80665  #: standard gravity, m/s²
-
+#: the doc string of every rule's ``t_contact``
+T_CONTACT_DOC = ("sustained contacts: a pressed pair whose next bounce would come sooner than this moves on as a "
+                 "rigid doublet, a pressed sphere stops at a wall (0 disables)")
 
 @kernel
 def constant_pair(P, i, j, nx, ny, t, tlast, params):
     vn, vt, vz = pair_contact_velocity(P, i, j, nx, ny)
-    if not sustained_contact(P, i, j, nx, ny, -params[0] * vn, params[2], t, tlast):
-        pair_impulse(P, i, j, nx, ny, params[0], params[1])
+    alpha = params[CONSTANT.alpha]
+    if not sustained_contact(P, i, j, nx, ny, -alpha * vn, params[CONSTANT.t_contact], t, tlast):
+        pair_impulse(P, i, j, nx, ny, alpha, params[CONSTANT.beta])
 
 
 @kernel
 def constant_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
-    if not sustained_wall_contact(P, i, nx, ny, -params[0] * vn, params[2]):
-        wall_impulse(P, i, nx, ny, params[0], params[1])
+    alpha = params[CONSTANT.alpha]
+    if not sustained_wall_contact(P, i, nx, ny, -alpha * vn, params[CONSTANT.t_contact]):
+        wall_impulse(P, i, nx, ny, alpha, params[CONSTANT.beta])
 
 
 @attrs.define(frozen=True)
@@ -54,15 +58,20 @@ class ConstantRestitution(CollisionRule):
     in an :class:`~granframe.core.errors.InelasticCollapseError`.
     """
 
-    alpha: float = attrs.field(default=1.0, converter=to_float, validator=in_range(0.0, 1.0))
-    beta: float = attrs.field(default=-1.0, converter=to_float, validator=in_range(-1.0, 1.0))
-    t_contact: float = attrs.field(default=1e-5, converter=to_float, validator=in_range(0.0, 1.0))
+    alpha: float = parameter(1.0, units="1", doc="normal restitution α (1 elastic)", validator=in_range(0.0, 1.0))
+    beta: float = parameter(-1.0, units="1", doc="tangential restitution β (−1 smooth, +1 perfectly rough)",
+                            validator=in_range(-1.0, 1.0))
+    t_contact: float = parameter(1e-5, units="s", doc=T_CONTACT_DOC, validator=in_range(0.0, 1.0))
 
     def kernels(self):
         return {"pair": constant_pair, "wall": constant_wall}
 
-    def params(self):
-        return np.array([self.alpha, self.beta, self.t_contact])
+    @property
+    def conserves_energy(self) -> bool:
+        return self.alpha == 1.0 and self.beta == -1.0
+
+
+CONSTANT = ConstantRestitution.index()
 
 
 @kernel
@@ -76,23 +85,24 @@ def bizon_restitution(vn_abs, e0, v0):
 @kernel
 def velocity_dependent_pair(P, i, j, nx, ny, t, tlast, params):
     vn, vt, vz = pair_contact_velocity(P, i, j, nx, ny)
-    e = bizon_restitution(abs(vn), params[0], params[1])
-    if sustained_contact(P, i, j, nx, ny, -e * vn, params[4], t, tlast):
+    e = bizon_restitution(abs(vn), params[VELOCITY_DEPENDENT.e0], params[VELOCITY_DEPENDENT.v0])
+    if sustained_contact(P, i, j, nx, ny, -e * vn, params[VELOCITY_DEPENDENT.t_contact], t, tlast):
         return
     inv_mu = 1.0 / P[i, MASS] + 1.0 / P[j, MASS]
     k = inv_mu + P[i, RADIUS] ** 2 / P[i, INERTIA] + P[j, RADIUS] ** 2 / P[j, INERTIA]
-    b = coulomb_capped_beta(params[2], params[3], e, vn, vt, vz, k / inv_mu)
+    b = coulomb_capped_beta(params[VELOCITY_DEPENDENT.beta0], params[VELOCITY_DEPENDENT.mu], e, vn, vt, vz,
+                            k / inv_mu)
     pair_impulse(P, i, j, nx, ny, e, b)
 
 
 @kernel
 def velocity_dependent_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
-    e = bizon_restitution(abs(vn), params[0], params[1])
-    if sustained_wall_contact(P, i, nx, ny, -e * vn, params[4]):
+    e = bizon_restitution(abs(vn), params[VELOCITY_DEPENDENT.e0], params[VELOCITY_DEPENDENT.v0])
+    if sustained_wall_contact(P, i, nx, ny, -e * vn, params[VELOCITY_DEPENDENT.t_contact]):
         return
     k = 1.0 + P[i, MASS] * P[i, RADIUS] ** 2 / P[i, INERTIA]
-    b = coulomb_capped_beta(params[2], params[3], e, vn, vt, vz, k)
+    b = coulomb_capped_beta(params[VELOCITY_DEPENDENT.beta0], params[VELOCITY_DEPENDENT.mu], e, vn, vt, vz, k)
     wall_impulse(P, i, nx, ny, e, b)
 
 
@@ -114,14 +124,21 @@ class VelocityDependentRestitution(CollisionRule):
     :class:`ConstantRestitution` (default 1e-5 s, the contact time of steel spheres the paper cites).
     """
 
-    e0: float = attrs.field(default=0.9, converter=to_float, validator=in_range(0.0, 1.0))
-    v0: float = attrs.field(default=math.sqrt(G_STANDARD * 0.005), converter=to_float, validator=positive)
-    beta0: float = attrs.field(default=-0.85, converter=to_float, validator=in_range(-1.0, 1.0))
-    mu: float = attrs.field(default=0.1, converter=to_float, validator=in_range(0.0, math.inf, hi_open=True))
-    t_contact: float = attrs.field(default=1e-5, converter=to_float, validator=in_range(0.0, 1.0))
+    e0: float = parameter(0.9, units="1", doc="normal restitution at impact speeds ≥ v0", validator=in_range(0.0, 1.0))
+    v0: float = parameter(math.sqrt(G_STANDARD * 0.005), units="m/s",
+                          doc="normal impact speed above which the restitution is e0", validator=positive)
+    beta0: float = parameter(-0.85, units="1", doc="tangential restitution below Walton's Coulomb cap",
+                             validator=in_range(-1.0, 1.0))
+    mu: float = parameter(0.1, units="1", doc="sphere–sphere friction coefficient of Walton's cap",
+                          validator=in_range(0.0, math.inf, hi_open=True))
+    t_contact: float = parameter(1e-5, units="s", doc=T_CONTACT_DOC, validator=in_range(0.0, 1.0))
 
     def kernels(self):
         return {"pair": velocity_dependent_pair, "wall": velocity_dependent_wall}
 
-    def params(self):
-        return np.array([self.e0, self.v0, self.beta0, self.mu, self.t_contact])
+    @property
+    def conserves_energy(self) -> bool:
+        return self.e0 == 1.0 and self.beta0 == -1.0
+
+
+VELOCITY_DEPENDENT = VelocityDependentRestitution.index()

@@ -28,7 +28,6 @@ A sphere counts as rolling when ``|u| ≤ 1e-10 (|v| + a|ω|)``; it is then snap
 import math
 
 import attrs
-import numpy as np
 from ..core.kernel import kernel
 
 from ..core.layout import (
@@ -50,9 +49,9 @@ from ..core.layout import (
     WX,
     WY,
 )
-from .base import SubstrateModel
-from ..core.validation import to_float, non_negative, one_of, positive
-from .collision import G_STANDARD
+from ..core.constants import G_STANDARD
+from ..core.validation import non_negative, one_of, positive
+from .base import SubstrateModel, parameter, setting
 
 INF = math.inf
 ROLL_TOLERANCE = 1e-10
@@ -134,18 +133,19 @@ class NoSubstrate(SubstrateModel):
     def kernels(self):
         return {"begin": free_begin, "end": free_end}
 
-    def params(self):
-        return np.zeros(1)
+    @property
+    def conserves_energy(self) -> bool:
+        return True
 
 
 # ----------------------------------------------------------------------------- rolling only
 
 
 @kernel
-def rolling_begin(P, i, params):
-    decel = params[0]
+def rolling_only_begin(P, i, decel, v_rest):
+    """Segment under rolling resistance alone (deceleration ``decel``, m/s²): roll, slip or rest."""
     ux, uy, u, v, w = slip_velocity(P, i)
-    if v <= params[1]:
+    if v <= v_rest:
         stop(P, i, True)
         _set_acc(P, i, 0.0, 0.0, 0.0, 0.0)
         return REST, LEDGER_ROLLING, INF
@@ -160,6 +160,11 @@ def rolling_begin(P, i, params):
 
 
 @kernel
+def rolling_begin(P, i, params):
+    return rolling_only_begin(P, i, params[ROLLING.rolling_deceleration], params[ROLLING.v_rest])
+
+
+@kernel
 def rolling_end(P, i, phase, params):
     stop(P, i, phase == SLIP)
 
@@ -169,14 +174,18 @@ def rolling_end(P, i, phase, params):
 
 @kernel
 def rolling_kinetic_begin(P, i, params):
-    decel = params[0]
-    fk = params[1]  # μ_k g, m/s²
+    decel = params[ROLLING_KINETIC.rolling_deceleration]
+    fk = params[ROLLING_KINETIC.kinetic_deceleration]  # μ_k g, m/s²
+    v_rest = params[ROLLING_KINETIC.v_rest]
+    if fk == 0.0:
+        # no kinetic friction: a slip persists, exactly as under rolling friction alone
+        return rolling_only_begin(P, i, decel, v_rest)
     ux, uy, u, v, w = slip_velocity(P, i)
-    if v <= params[2] and w <= params[2]:
+    if v <= v_rest and w <= v_rest:
         stop(P, i, False)
         _set_acc(P, i, 0.0, 0.0, 0.0, 0.0)
         return REST, LEDGER_ROLLING, INF
-    if u <= ROLL_TOLERANCE * (v + w) or fk == 0.0:
+    if u <= ROLL_TOLERANCE * (v + w):
         if v == 0.0:
             stop(P, i, False)
             _set_acc(P, i, 0.0, 0.0, 0.0, 0.0)
@@ -196,7 +205,9 @@ def rolling_kinetic_begin(P, i, params):
 
 @kernel
 def rolling_kinetic_end(P, i, phase, params):
-    if phase == SLIP:
+    if params[ROLLING_KINETIC.kinetic_deceleration] == 0.0:
+        stop(P, i, phase == SLIP)  # the end of a slip under rolling friction alone (rolling_end)
+    elif phase == SLIP:
         snap_to_rolling(P, i)
     else:
         stop(P, i, False)
@@ -204,6 +215,12 @@ def rolling_kinetic_end(P, i, phase, params):
 
 def _rolling_deceleration(mu_r, g, law):
     return mu_r * g if law == "deceleration" else mu_r * g / (1.0 + 0.4)
+
+
+MU_R_DOC = "rolling friction coefficient: a rolling sphere decelerates at μ_r g (rolling_law 'deceleration')"
+ROLLING_LAW_DOC = ("'deceleration': a rolling sphere decelerates at μ_r g; 'force': at μ_r g /(1 + I/(m a²)) "
+                   "(5/7 μ_r g for solid spheres)")
+V_REST_DOC = "a sphere slower than this (|v| and a|ω|) is at rest"
 
 
 @attrs.define(frozen=True)
@@ -215,21 +232,26 @@ class RollingFriction(SubstrateModel):
     evaluated for solid spheres, q = 2/5); ``v_rest`` — a sphere slower than this (m/s) is at rest.
     """
 
-    mu_r: float = attrs.field(default=0.0025, converter=to_float, validator=non_negative)
-    g: float = attrs.field(default=G_STANDARD, converter=to_float, validator=positive)
-    rolling_law: str = attrs.field(default="deceleration", validator=one_of("deceleration", "force"))
-    v_rest: float = attrs.field(default=1e-9, converter=to_float, validator=non_negative)
+    mu_r: float = parameter(0.0025, units="1", doc=MU_R_DOC, validator=non_negative)
+    g: float = parameter(G_STANDARD, units="m/s²", doc="gravitational acceleration", validator=positive)
+    rolling_law: str = setting("deceleration", doc=ROLLING_LAW_DOC, validator=one_of("deceleration", "force"))
+    v_rest: float = parameter(1e-9, units="m/s", doc=V_REST_DOC, validator=non_negative)
+    derived = {"rolling_deceleration": 1}
 
     @property
     def rolling_deceleration(self) -> float:
         """Deceleration of a rolling sphere, m/s²."""
         return _rolling_deceleration(self.mu_r, self.g, self.rolling_law)
 
+    def derive(self):
+        return {"rolling_deceleration": self.rolling_deceleration}
+
     def kernels(self):
         return {"begin": rolling_begin, "end": rolling_end}
 
-    def params(self):
-        return np.array([self.rolling_deceleration, self.v_rest])
+    @property
+    def conserves_energy(self) -> bool:
+        return self.mu_r == 0.0
 
 
 @attrs.define(frozen=True)
@@ -244,19 +266,29 @@ class RollingKineticFriction(SubstrateModel):
     μ_r = 0.0025, μ_k = 0.232 (steel on aluminium, Painter & Behringer).
     """
 
-    mu_r: float = attrs.field(default=0.0025, converter=to_float, validator=non_negative)
-    mu_k: float = attrs.field(default=0.232, converter=to_float, validator=non_negative)
-    g: float = attrs.field(default=G_STANDARD, converter=to_float, validator=positive)
-    rolling_law: str = attrs.field(default="deceleration", validator=one_of("deceleration", "force"))
-    v_rest: float = attrs.field(default=1e-9, converter=to_float, validator=non_negative)
+    mu_r: float = parameter(0.0025, units="1", doc=MU_R_DOC, validator=non_negative)
+    mu_k: float = parameter(0.232, units="1", doc="kinetic (sliding) friction coefficient of the substrate",
+                            validator=non_negative)
+    g: float = parameter(G_STANDARD, units="m/s²", doc="gravitational acceleration", validator=positive)
+    rolling_law: str = setting("deceleration", doc=ROLLING_LAW_DOC, validator=one_of("deceleration", "force"))
+    v_rest: float = parameter(1e-9, units="m/s", doc=V_REST_DOC, validator=non_negative)
+    derived = {"rolling_deceleration": 1, "kinetic_deceleration": 1}
 
     @property
     def rolling_deceleration(self) -> float:
         """Deceleration of a rolling sphere, m/s²."""
         return _rolling_deceleration(self.mu_r, self.g, self.rolling_law)
 
+    def derive(self):
+        return {"rolling_deceleration": self.rolling_deceleration, "kinetic_deceleration": self.mu_k * self.g}
+
     def kernels(self):
         return {"begin": rolling_kinetic_begin, "end": rolling_kinetic_end}
 
-    def params(self):
-        return np.array([self.rolling_deceleration, self.mu_k * self.g, self.v_rest])
+    @property
+    def conserves_energy(self) -> bool:
+        return self.mu_r == 0.0 and self.mu_k == 0.0
+
+
+ROLLING = RollingFriction.index()
+ROLLING_KINETIC = RollingKineticFriction.index()

@@ -36,16 +36,33 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
 
-from granframe.core.roots import first_contact
-from granframe.core.layout import AX, AY, RADIUS, TLOC, VX, VY, WX, WY, X, Y
-from granframe.physics.collision import ConstantRestitution
-from granframe.physics.impulse import wall_contact_velocity
-from granframe.initial import random_velocities
-from granframe.core.state import State
-from granframe.physics.base import Boundary, CollisionRule, KernelSource
-from granframe.core.validation import in_range, positive
+from granframe.plugin import (
+    AX,
+    AY,
+    RADIUS,
+    TLOC,
+    VX,
+    VY,
+    WX,
+    WY,
+    X,
+    Y,
+    Boundary,
+    CollisionRule,
+    ConstantRestitution,
+    KernelSource,
+    State,
+    first_contact,
+    in_range,
+    kernel,
+    nested,
+    parameter,
+    positive,
+    random_velocities,
+    setting,
+    wall_contact_velocity,
+)
 
 __all__ = ["CircularDish", "dish_state"]
 
@@ -53,12 +70,12 @@ INF = math.inf
 HORIZON = 1e12  #: s; stands in for an endless accelerating segment (as the engine does for pairs)
 
 
-@njit(cache=True)
+@kernel
 def dish_wall_time(P, i, t_from, t_to, params):
     """Earliest time in [t_from, t_to] at which sphere i, approaching, touches the dish wall."""
-    cx = params[0]
-    cy = params[1]
-    rho = params[2] - P[i, RADIUS]
+    cx = params[DISH.cx]
+    cy = params[DISH.cy]
+    rho = params[DISH.radius] - P[i, RADIUS]
     t0 = P[i, TLOC]
     lo = t_from - t0
     hi = t_to - t0
@@ -83,21 +100,21 @@ def dish_wall_time(P, i, t_from, t_to, params):
     return t0 + s, 0
 
 
-@njit(cache=True)
+@kernel
 def dish_wall_normal(P, i, wall, params):
     """Unit normal at the contact, from the contact point towards the centre of sphere i."""
-    dx = P[i, X] - params[0]
-    dy = P[i, Y] - params[1]
+    dx = P[i, X] - params[DISH.cx]
+    dy = P[i, Y] - params[DISH.cy]
     r = math.sqrt(dx * dx + dy * dy)
     return -dx / r, -dy / r
 
 
-@njit(cache=True)
+@kernel
 def dish_image(dx, dy, params):
     return dx, dy
 
 
-@njit(cache=True)
+@kernel
 def steer_along_wall(P, i, nx, ny, vt, sin_g, cos_g):
     """Rotate v and the horizontal ω of sphere i about ẑ so that v leaves the wall at the angle
     whose sine and cosine are ``sin_g``, ``cos_g`` (inward, onwards in the direction of ``vt``)."""
@@ -123,13 +140,20 @@ def steer_along_wall(P, i, nx, ny, vt, sin_g, cos_g):
 
 
 _WALL = '''
-@njit(cache=True)
+@kernel
 def {name}(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = {contact}(P, i, nx, ny)
-    if abs(vn) < params[0] * math.sqrt(vn * vn + vt * vt):
-        {steer}(P, i, nx, ny, vt, params[1], params[2])
+    if abs(vn) < params[{par}.sin_graze] * math.sqrt(vn * vn + vt * vt):
+        {steer}(P, i, nx, ny, vt, params[{par}.sin_leave], params[{par}.cos_leave])
     else:
-        {inner}(P, i, nx, ny, t, tlast, params[3:])
+        {inner}(P, i, nx, ny, t, tlast, params[{par}.rule:])
+'''
+
+
+_PLAIN_WALL = '''
+@kernel
+def {name}(P, i, nx, ny, t, tlast, params):
+    {inner}(P, i, nx, ny, t, tlast, params[{par}.rule:])
 '''
 
 
@@ -137,21 +161,28 @@ def {name}(P, i, nx, ny, t, tlast, params):
 class _DishWallRule(CollisionRule):
     """The dish's wall rule: grazing contacts are steered along the wall, the others follow ``rule``."""
 
-    rule: CollisionRule
-    graze_angle: float
+    rule: CollisionRule = nested(kind=CollisionRule, doc="collision rule of the wall outside grazing contacts")
+    graze_angle: float = setting(doc="impact angle below which a contact steers the sphere along the wall",
+                                 units="rad")
+    #: sines and cosine of the steering: sin θ_g, sin(θ_g/2), cos(θ_g/2)
+    derived = {"sin_graze": 1, "sin_leave": 1, "cos_leave": 1}
+
+    def derive(self):
+        g = self.graze_angle
+        return {"sin_graze": math.sin(g), "sin_leave": math.sin(0.5 * g), "cos_leave": math.cos(0.5 * g)}
 
     def kernels(self):
         inner = self.rule.kernels()
-        wall = inner["wall"] if self.graze_angle == 0.0 else KernelSource(
-            _WALL, uses={"contact": wall_contact_velocity, "steer": steer_along_wall, "inner": inner["wall"]})
-        return {"pair": inner["pair"], "wall": wall}
-
-    def params(self):
-        p = np.asarray(self.rule.params(), dtype=np.float64)
         if self.graze_angle == 0.0:
-            return p
-        g = self.graze_angle
-        return np.concatenate(([math.sin(g), math.sin(0.5 * g), math.cos(0.5 * g)], p))
+            return {"pair": inner["pair"], "wall": KernelSource(_PLAIN_WALL, uses={
+                "inner": inner["wall"], "par": _DishWallRule.index()})}
+        return {"pair": inner["pair"], "wall": KernelSource(_WALL, uses={
+            "contact": wall_contact_velocity, "steer": steer_along_wall, "inner": inner["wall"],
+            "par": _DishWallRule.index()})}
+
+    @property
+    def conserves_energy(self) -> bool:
+        return self.rule.conserves_energy
 
 
 def _centre(value):
@@ -181,24 +212,29 @@ class CircularDish(Boundary):
     leaving it at half this angle (default 0.01 rad; see the module docstring; 0 disables it).
     """
 
-    radius: float = attrs.field(converter=float, validator=positive,
-                                metadata={"units": "m", "doc": "inner radius R of the dish"})
-    centre: tuple = attrs.field(default=attrs.Factory(lambda self: (self.radius, self.radius), takes_self=True),
-                                converter=_centre, validator=_check_centre,
-                                metadata={"units": "m", "doc": "centre (x, y) of the dish; default (R, R)"})
-    alpha: float = attrs.field(default=1.0, converter=float, validator=in_range(0.0, 1.0),
-                               metadata={"units": "1", "doc": "normal restitution of the wall"})
-    beta: float = attrs.field(default=-1.0, converter=float, validator=in_range(-1.0, 1.0),
-                              metadata={"units": "1", "doc": "tangential restitution of the wall (−1 smooth)"})
-    rule: CollisionRule = attrs.field(
-        default=attrs.Factory(lambda self: ConstantRestitution(self.alpha, self.beta), takes_self=True),
-        validator=attrs.validators.instance_of(CollisionRule),
-        metadata={"units": None, "doc": "collision rule at the wall; default ConstantRestitution(alpha, beta)"})
-    graze_angle: float = attrs.field(default=0.01, converter=float, validator=in_range(0.0, 0.5),
-                                     metadata={"units": "rad", "doc": "wall contacts at impact angles below this "
-                                               "steer the sphere along the wall, leaving at half this angle "
-                                               "(a polygon of chords); 0 disables"})
+    radius: float = parameter(units="m", doc="inner radius R of the dish", validator=positive)
+    centre: tuple = setting(attrs.Factory(lambda self: (self.radius, self.radius), takes_self=True),
+                            converter=_centre, validator=_check_centre, units="m",
+                            doc="centre (x, y) of the dish; default (R, R)")
+    alpha: float = setting(1.0, converter=float, validator=in_range(0.0, 1.0), units="1",
+                           doc="normal restitution of the default wall rule (not with rule)")
+    beta: float = setting(-1.0, converter=float, validator=in_range(-1.0, 1.0), units="1",
+                          doc="tangential restitution of the default wall rule (−1 smooth; not with rule)")
+    rule: CollisionRule | None = setting(None, validator=attrs.validators.optional(
+        attrs.validators.instance_of(CollisionRule)), doc="collision rule at the wall; default ConstantRestitution(alpha, beta)")
+    graze_angle: float = setting(0.01, converter=float, validator=in_range(0.0, 0.5), units="rad",
+                                 doc="wall contacts at impact angles below this steer the sphere along the wall, "
+                                     "leaving at half this angle (a polygon of chords); 0 disables")
     periodic = False
+    derived = {"cx": 1, "cy": 1}
+
+    def __attrs_post_init__(self):
+        if self.rule is not None and (self.alpha, self.beta) != (1.0, -1.0):
+            raise ValueError(f"CircularDish: alpha = {self.alpha!r}, beta = {self.beta!r} set the default wall rule "
+                             f"and cannot be combined with rule = {self.rule!r}: give the rule its own restitutions")
+
+    def derive(self):
+        return {"cx": self.centre[0], "cy": self.centre[1]}
 
     @property
     def size(self) -> tuple[float, float]:
@@ -207,13 +243,15 @@ class CircularDish(Boundary):
 
     @property
     def wall_rule(self):
-        return _DishWallRule(self.rule, self.graze_angle)
+        rule = self.rule if self.rule is not None else ConstantRestitution(self.alpha, self.beta)
+        return _DishWallRule(rule, self.graze_angle)
 
     def kernels(self):
         return {"wall_time": dish_wall_time, "wall_normal": dish_wall_normal, "image": dish_image}
 
-    def params(self):
-        return np.array([self.centre[0], self.centre[1], self.radius])
+    @property
+    def conserves_energy(self) -> bool:
+        return self.wall_rule.conserves_energy
 
     def check_inside(self, positions, radius):
         d = np.hypot(positions[:, 0] - self.centre[0], positions[:, 1] - self.centre[1])
@@ -246,3 +284,6 @@ def dish_state(n: int, dish: CircularDish, radius: float = 0.0025, rms_speed: fl
                          f"radius {dish.radius} m ({len(sites)} sites)")
     pos = sites[np.sort(rng.choice(len(sites), size=n, replace=False))] + np.array(dish.centre)
     return State(pos, random_velocities(n, rms_speed, rng), radius=radius, mass=mass)
+
+
+DISH = CircularDish.index()

@@ -50,23 +50,37 @@ stopped counts as resting even while it still spins down in place (it can no lon
 
 from __future__ import annotations
 
-import re
 
 import attrs
-import numpy as np
-from numba import njit
 
-from granframe.core.layout import BZ, INERTIA, LEDGER_OTHER, MASS, RADIUS, REST, TLOC, VX, VY, WX, WY, WZ
-from granframe.physics.collision import G_STANDARD
-from granframe.physics.impulse import sustained_contact, sustained_wall_contact
-from granframe.physics.substrate import RollingKineticFriction
-from granframe.physics.base import CollisionRule, KernelSource, SubstrateModel
-from granframe.core.validation import in_range, non_negative, positive
+from granframe.plugin import (
+    G_STANDARD,
+    INERTIA,
+    MASS,
+    RADIUS,
+    VX,
+    VY,
+    WX,
+    WY,
+    WZ,
+    CollisionRule,
+    KernelSource,
+    RollingKineticFriction,
+    SubstrateModel,
+    in_range,
+    kernel,
+    nested,
+    non_negative,
+    parameter,
+    positive,
+    sustained_contact,
+    sustained_wall_contact,
+)
 
 __all__ = ["SpinCollision", "SpinningFriction", "spin_pair_impulse", "spin_wall_impulse"]
 
 
-@njit(cache=True)
+@kernel
 def spin_pair_impulse(P, i, j, nx, ny, alpha, beta):
     """Apply the rule with ω_z (module docstring) to approaching spheres i and j."""
     tx = -ny
@@ -103,7 +117,7 @@ def spin_pair_impulse(P, i, j, nx, ny, alpha, beta):
     P[j, WY] += sj * ty
 
 
-@njit(cache=True)
+@kernel
 def spin_wall_impulse(P, i, nx, ny, alpha, beta):
     """The same rule for sphere i against an immovable, non-rotating wall (normal into the box)."""
     tx = -ny
@@ -128,18 +142,20 @@ def spin_wall_impulse(P, i, nx, ny, alpha, beta):
     P[i, WY] += s * ty
 
 
-@njit(cache=True)
+@kernel
 def spin_pair(P, i, j, nx, ny, t, tlast, params):
     vn = (P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny
-    if not sustained_contact(P, i, j, nx, ny, -params[0] * vn, params[2], t, tlast):
-        spin_pair_impulse(P, i, j, nx, ny, params[0], params[1])
+    alpha = params[SPIN.alpha]
+    if not sustained_contact(P, i, j, nx, ny, -alpha * vn, params[SPIN.t_contact], t, tlast):
+        spin_pair_impulse(P, i, j, nx, ny, alpha, params[SPIN.beta])
 
 
-@njit(cache=True)
+@kernel
 def spin_wall(P, i, nx, ny, t, tlast, params):
     vn = P[i, VX] * nx + P[i, VY] * ny
-    if not sustained_wall_contact(P, i, nx, ny, -params[0] * vn, params[2]):
-        spin_wall_impulse(P, i, nx, ny, params[0], params[1])
+    alpha = params[SPIN.alpha]
+    if not sustained_wall_contact(P, i, nx, ny, -alpha * vn, params[SPIN.t_contact]):
+        spin_wall_impulse(P, i, nx, ny, alpha, params[SPIN.beta])
 
 
 @attrs.define(frozen=True)
@@ -152,34 +168,29 @@ class SpinCollision(CollisionRule):
     ``SpinCollision(1, 1)`` and ``SpinCollision(1, -1)`` conserve energy exactly.
     """
 
-    alpha: float = attrs.field(default=1.0, converter=float, validator=in_range(0.0, 1.0),
-                               metadata={"units": "1", "doc": "normal restitution"})
-    beta: float = attrs.field(default=-1.0, converter=float, validator=in_range(-1.0, 1.0),
-                              metadata={"units": "1", "doc": "tangential restitution (−1 smooth, +1 rough)"})
-    t_contact: float = attrs.field(default=1e-5, converter=float, validator=in_range(0.0, 1.0),
-                                   metadata={"units": "s", "doc": "contact duration for sustained contacts "
-                                             "(pressed or multi-body); 0 disables"})
+    alpha: float = parameter(1.0, units="1", doc="normal restitution", validator=in_range(0.0, 1.0))
+    beta: float = parameter(-1.0, units="1", doc="tangential restitution (−1 smooth, +1 rough)",
+                            validator=in_range(-1.0, 1.0))
+    t_contact: float = parameter(1e-5, units="s", doc="contact duration for sustained contacts (pressed or "
+                                 "multi-body); 0 disables", validator=in_range(0.0, 1.0))
 
     def kernels(self):
         return {"pair": spin_pair, "wall": spin_wall}
 
-    def params(self):
-        return np.array([self.alpha, self.beta, self.t_contact])
+    @property
+    def conserves_energy(self) -> bool:
+        return self.alpha == 1.0 and abs(self.beta) == 1.0
 
 
-def _with_columns(code: str) -> str:
-    """Kernel source with the layout constants it names replaced by their values (literals compile anywhere)."""
-    values = {"WZ": WZ, "BZ": BZ, "MASS": MASS, "RADIUS": RADIUS, "INERTIA": INERTIA, "TLOC": TLOC,
-              "REST": REST, "LEDGER_OTHER": LEDGER_OTHER}
-    return re.sub(r"\b(" + "|".join(values) + r")\b", lambda m: str(values[m.group(1)]), code)
+SPIN = SpinCollision.index()
 
 
 _BEGIN = '''
-@njit(cache=True)
+@kernel
 def {name}(P, i, params):
-    phase, chan, duration = {inner}(P, i, params[1:])
+    phase, chan, duration = {inner}(P, i, params[{par}.inner:])
     wz = P[i, WZ]
-    b = params[0] * P[i, MASS] * P[i, RADIUS] / P[i, INERTIA]
+    b = params[{par}.spin_deceleration] * P[i, MASS] * P[i, RADIUS] / P[i, INERTIA]
     if wz == 0.0 or b == 0.0:
         P[i, BZ] = 0.0
         return phase, chan, duration
@@ -193,7 +204,7 @@ def {name}(P, i, params):
 '''
 
 _END = '''
-@njit(cache=True)
+@kernel
 def {name}(P, i, phase, params):
     wz = P[i, WZ]
     bz = P[i, BZ]
@@ -201,7 +212,7 @@ def {name}(P, i, phase, params):
     if bz != 0.0 and (wz * bz >= 0.0 or abs(wz) <= abs(bz) * 1e-12 * (1.0 + abs(P[i, TLOC]))):
         P[i, WZ] = 0.0
     else:
-        {inner}(P, i, phase, params[1:])
+        {inner}(P, i, phase, params[{par}.inner:])
 '''
 
 
@@ -215,25 +226,25 @@ class SpinningFriction(SubstrateModel):
     ``RollingKineticFriction()``); in a config file it is the ``[substrate.inner]`` sub-table.
     """
 
-    mu_spin: float = attrs.field(default=3e-4, converter=float, validator=non_negative,
-                                 metadata={"units": "1", "doc": "spinning friction coefficient: torque "
-                                           "mu_spin m g a opposing omega_z"})
-    g: float = attrs.field(default=G_STANDARD, converter=float, validator=positive,
-                           metadata={"units": "m/s²", "doc": "gravitational acceleration"})
-    inner: SubstrateModel = attrs.field(factory=RollingKineticFriction,
-                                        validator=attrs.validators.instance_of(SubstrateModel),
-                                        metadata={"units": None, "doc": "in-plane substrate model"})
+    mu_spin: float = parameter(3e-4, units="1", validator=non_negative,
+                               doc="spinning friction coefficient: torque mu_spin m g a opposing omega_z")
+    g: float = parameter(G_STANDARD, units="m/s²", doc="gravitational acceleration", validator=positive)
+    inner: SubstrateModel = nested(attrs.Factory(RollingKineticFriction), kind=SubstrateModel,
+                                   doc="in-plane substrate model")
+    #: μ_spin g, m/s² (times m a / I: the angular deceleration of ω_z)
+    derived = {"spin_deceleration": 1}
 
     def spin_deceleration(self, radius: float, mass: float, inertia: float) -> float:
         """|dω_z/dt| in rad/s² for a sphere of the given radius (m), mass (kg) and inertia (kg m²)."""
         return self.mu_spin * self.g * mass * radius / inertia
 
+    def derive(self):
+        return {"spin_deceleration": self.mu_spin * self.g}
+
     def kernels(self):
         inner = self.inner.kernels()
+        par = SpinningFriction.index()
         return {
-            "begin": KernelSource(_with_columns(_BEGIN), uses={"inner": inner["begin"]}),
-            "end": KernelSource(_with_columns(_END), uses={"inner": inner["end"]}),
+            "begin": KernelSource(_BEGIN, uses={"inner": inner["begin"], "par": par}),
+            "end": KernelSource(_END, uses={"inner": inner["end"], "par": par}),
         }
-
-    def params(self):
-        return np.concatenate(([self.mu_spin * self.g], np.asarray(self.inner.params(), dtype=np.float64)))

@@ -11,7 +11,7 @@ otherwise. Walls count as partners that never collided, so at a wall only the sp
 history matters.
 
 :class:`TCModel` wraps any granframe collision rule. Its kernels are
-:class:`granframe.physics.base.KernelSource` wrappers, so the inner rule's kernels are compiled into
+:class:`granframe.plugin.KernelSource` wrappers, so the inner rule's kernels are compiled into
 the event loop and cached like a built-in; with ``t_c = 0`` the trajectory is bit-identical to
 the inner rule's. Elastic collisions conserve energy and in-plane momentum exactly, so the
 wrapper never dissipates more than the inner rule would.
@@ -20,32 +20,29 @@ wrapper never dissipates more than the inner rule would.
 from __future__ import annotations
 
 import attrs
-import numpy as np
 
-from granframe.physics.collision import ConstantRestitution
-from granframe.physics.impulse import pair_impulse, wall_impulse
-from granframe.physics.base import CollisionRule, KernelSource
-from granframe.core.validation import in_range
+from granframe.plugin import CollisionRule, ConstantRestitution, KernelSource, in_range, nested, pair_impulse, \
+    parameter, wall_impulse
 
 __all__ = ["TCModel"]
 
 _PAIR = '''
-@njit(cache=True)
+@kernel
 def {name}(P, i, j, nx, ny, t, tlast, params):
-    tc = params[0]
+    tc = params[{par}.t_c]
     if t - tlast[i] < tc or t - tlast[j] < tc:
         {elastic}(P, i, j, nx, ny, 1.0, -1.0)
     else:
-        {inner}(P, i, j, nx, ny, t, tlast, params[1:])
+        {inner}(P, i, j, nx, ny, t, tlast, params[{par}.inner:])
 '''
 
 _WALL = '''
-@njit(cache=True)
+@kernel
 def {name}(P, i, nx, ny, t, tlast, params):
-    if t - tlast[i] < params[0]:
+    if t - tlast[i] < params[{par}.t_c]:
         {elastic}(P, i, nx, ny, 1.0, -1.0)
     else:
-        {inner}(P, i, nx, ny, t, tlast, params[1:])
+        {inner}(P, i, nx, ny, t, tlast, params[{par}.inner:])
 '''
 
 
@@ -60,19 +57,20 @@ class TCModel(CollisionRule):
     113 (1998).
     """
 
-    t_c: float = attrs.field(default=1e-5, converter=float, validator=in_range(0.0, 1.0),
-                             metadata={"units": "s", "doc": "contact duration: collisions of a sphere that "
-                                       "collided less than t_c ago are elastic (0 disables the model)"})
-    inner: CollisionRule = attrs.field(factory=ConstantRestitution,
-                                       validator=attrs.validators.instance_of(CollisionRule),
-                                       metadata={"units": None, "doc": "the collision rule used outside t_c"})
+    t_c: float = parameter(1e-5, units="s", validator=in_range(0.0, 1.0),
+                           doc="contact duration: collisions of a sphere that collided less than t_c ago are elastic "
+                               "(0 disables the model)")
+    inner: CollisionRule = nested(attrs.Factory(ConstantRestitution), kind=CollisionRule,
+                                  doc="the collision rule used outside t_c")
 
     def kernels(self):
         inner = self.inner.kernels()
+        par = TCModel.index()
         return {
-            "pair": KernelSource(_PAIR, uses={"elastic": pair_impulse, "inner": inner["pair"]}),
-            "wall": KernelSource(_WALL, uses={"elastic": wall_impulse, "inner": inner["wall"]}),
+            "pair": KernelSource(_PAIR, uses={"elastic": pair_impulse, "inner": inner["pair"], "par": par}),
+            "wall": KernelSource(_WALL, uses={"elastic": wall_impulse, "inner": inner["wall"], "par": par}),
         }
 
-    def params(self):
-        return np.concatenate(([self.t_c], np.asarray(self.inner.params(), dtype=np.float64)))
+    @property
+    def conserves_energy(self) -> bool:
+        return self.inner.conserves_energy

@@ -37,20 +37,25 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
 
-from granframe.core.layout import INERTIA, MASS, RADIUS
-from granframe.physics.impulse import (
+from granframe.plugin import (
+    INERTIA,
+    MASS,
+    RADIUS,
+    CollisionRule,
     coulomb_capped_beta,
+    in_range,
+    kernel,
+    non_negative,
     pair_contact_velocity,
     pair_impulse,
+    parameter,
+    positive,
     sustained_contact,
     sustained_wall_contact,
     wall_contact_velocity,
     wall_impulse,
 )
-from granframe.physics.base import CollisionRule
-from granframe.core.validation import in_range, non_negative, positive
 
 __all__ = ["ViscoelasticRestitution", "master_curve", "restitution_of_gamma", "scaled_collision"]
 
@@ -60,14 +65,14 @@ U_MAX = 10.0  #: the table covers √γ ∈ [0, U_MAX]
 NODES = 401
 
 
-@njit(cache=True)
+@kernel
 def _rhs(tau, x, p, gamma):
     """d/dτ of (x, x′) with s = τ²: (2τ x′, 2τ x″)."""
     r = math.sqrt(x) if x > 0.0 else 0.0
     return 2.0 * tau * p, 2.0 * tau * (-(x * r) - gamma * r * p)
 
 
-@njit(cache=True)
+@kernel
 def _rk4(tau, x, p, gamma, h):
     k1x, k1p = _rhs(tau, x, p, gamma)
     k2x, k2p = _rhs(tau + 0.5 * h, x + 0.5 * h * k1x, p + 0.5 * h * k1p, gamma)
@@ -76,7 +81,7 @@ def _rk4(tau, x, p, gamma, h):
     return x + h * (k1x + 2.0 * k2x + 2.0 * k3x + k4x) / 6.0, p + h * (k1p + 2.0 * k2p + 2.0 * k3p + k4p) / 6.0
 
 
-@njit(cache=True)
+@kernel
 def scaled_collision(gamma, h=1e-3):
     """(ε, s_end): restitution and scaled duration of the collision x″ + x^{3/2} + γ x^{1/2} x′ = 0."""
     tau = 0.0
@@ -118,7 +123,7 @@ def master_curve():
     return u, eps, np.ascontiguousarray(coef)
 
 
-@njit(cache=True)
+@kernel
 def _eps_of_u(u, table, offset, n, du, tail):
     """Spline ε(u) from ``table[offset:]`` (n intervals of width du), power-law tail beyond."""
     if u >= n * du:
@@ -131,48 +136,49 @@ def _eps_of_u(u, table, offset, n, du, tail):
     return table[b] + d * (table[b + 1] + d * (table[b + 2] + d * table[b + 3]))
 
 
-@njit(cache=True)
+@kernel
 def _restitution(vn_abs, inv_mass, inv_radius, params):
     """ε for normal impact speed |v_n| (m/s), 1/m_eff (1/kg), 1/R_eff (1/m)."""
     if vn_abs == 0.0:
         return 1.0
-    kappa = params[0] * inv_mass / math.sqrt(inv_radius)  # ρ/m_eff = (2Y/(3(1−ν²))) √R_eff / m_eff
-    gamma = 1.5 * params[1] * kappa**0.4 * vn_abs**0.2
-    n = int(params[5])
-    return _eps_of_u(math.sqrt(gamma), params, 7, n, params[6], params[2:4])
+    kappa = params[PAR.stiffness] * inv_mass / math.sqrt(inv_radius)  # ρ/m_eff = (2Y/(3(1−ν²))) √R_eff / m_eff
+    gamma = 1.5 * params[PAR.dissipation] * kappa**0.4 * vn_abs**0.2
+    return _eps_of_u(math.sqrt(gamma), params, PAR.spline, NODES - 1, params[PAR.node_spacing],
+                     params[PAR.tail:PAR.tail + 2])
 
 
-@njit(cache=True)
+@kernel
 def viscoelastic_pair(P, i, j, nx, ny, t, tlast, params):
     vn, vt, vz = pair_contact_velocity(P, i, j, nx, ny)
     if vn >= 0.0:
         return
     inv_mu = 1.0 / P[i, MASS] + 1.0 / P[j, MASS]
     e = _restitution(-vn, inv_mu, 1.0 / P[i, RADIUS] + 1.0 / P[j, RADIUS], params)
-    if sustained_contact(P, i, j, nx, ny, -e * vn, params[4], t, tlast):
+    if sustained_contact(P, i, j, nx, ny, -e * vn, params[PAR.t_contact], t, tlast):
         return
     k = inv_mu + P[i, RADIUS] ** 2 / P[i, INERTIA] + P[j, RADIUS] ** 2 / P[j, INERTIA]
-    b = coulomb_capped_beta(params[len(params) - 2], params[len(params) - 1], e, vn, vt, vz, k / inv_mu)
+    b = coulomb_capped_beta(params[PAR.beta0], params[PAR.mu], e, vn, vt, vz, k / inv_mu)
     pair_impulse(P, i, j, nx, ny, e, b)
 
 
-@njit(cache=True)
+@kernel
 def viscoelastic_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
     if vn >= 0.0:
         return
     e = _restitution(-vn, 1.0 / P[i, MASS], 1.0 / P[i, RADIUS], params)
-    if sustained_wall_contact(P, i, nx, ny, -e * vn, params[4]):
+    if sustained_wall_contact(P, i, nx, ny, -e * vn, params[PAR.t_contact]):
         return
     k = 1.0 + P[i, MASS] * P[i, RADIUS] ** 2 / P[i, INERTIA]
-    b = coulomb_capped_beta(params[len(params) - 2], params[len(params) - 1], e, vn, vt, vz, k)
+    b = coulomb_capped_beta(params[PAR.beta0], params[PAR.mu], e, vn, vt, vz, k)
     wall_impulse(P, i, nx, ny, e, b)
 
 
 def restitution_of_gamma(gamma):
     """ε(γ) from the tabulated master curve (array or scalar γ ≥ 0)."""
     params = ViscoelasticRestitution().params()
-    out = [_eps_of_u(math.sqrt(g), params, 7, int(params[5]), params[6], params[2:4]) for g in np.ravel(gamma)]
+    out = [_eps_of_u(math.sqrt(g), params, PAR.spline, NODES - 1, params[PAR.node_spacing],
+                     params[PAR.tail:PAR.tail + 2]) for g in np.ravel(gamma)]
     return np.reshape(out, np.shape(gamma))
 
 
@@ -192,18 +198,17 @@ class ViscoelasticRestitution(CollisionRule):
     :class:`granframe.VelocityDependentRestitution`.
     """
 
-    young_modulus: float = attrs.field(default=2.0e11, converter=float, validator=positive,
-                                       metadata={"units": "Pa", "doc": "Young's modulus Y"})
-    poisson_ratio: float = attrs.field(default=0.3, converter=float, validator=in_range(-1.0, 0.5, lo_open=True),
-                                       metadata={"units": "1", "doc": "Poisson ratio ν"})
-    dissipation: float = attrs.field(default=3.54e-7, converter=float, validator=non_negative,
-                                     metadata={"units": "s", "doc": "dissipative constant A"})
-    beta0: float = attrs.field(default=-0.85, converter=float, validator=in_range(-1.0, 1.0),
-                               metadata={"units": "1", "doc": "tangential restitution below the Coulomb cap"})
-    mu: float = attrs.field(default=0.1, converter=float, validator=in_range(0.0, math.inf, hi_open=True),
-                            metadata={"units": "1", "doc": "sphere–sphere friction coefficient of Walton's cap"})
-    t_contact: float = attrs.field(default=1e-5, converter=float, validator=in_range(0.0, 1.0),
-                                   metadata={"units": "s", "doc": "contact duration for sustained contacts; 0 disables"})
+    young_modulus: float = parameter(2.0e11, units="Pa", doc="Young's modulus Y", validator=positive)
+    poisson_ratio: float = parameter(0.3, units="1", doc="Poisson ratio ν", validator=in_range(-1.0, 0.5, lo_open=True))
+    dissipation: float = parameter(3.54e-7, units="s", doc="dissipative constant A", validator=non_negative)
+    beta0: float = parameter(-0.85, units="1", doc="tangential restitution below the Coulomb cap",
+                             validator=in_range(-1.0, 1.0))
+    mu: float = parameter(0.1, units="1", doc="sphere–sphere friction coefficient of Walton's cap",
+                          validator=in_range(0.0, math.inf, hi_open=True))
+    t_contact: float = parameter(1e-5, units="s", doc="contact duration for sustained contacts; 0 disables",
+                                 validator=in_range(0.0, 1.0))
+    #: the master curve ε(√γ): its tail ε ∝ u^−p beyond U_MAX as (ε(U_MAX), p), node spacing, spline rows
+    derived = {"stiffness": 1, "tail": 2, "node_spacing": 1, "spline": 4 * (NODES - 1)}
 
     @property
     def stiffness(self) -> float:
@@ -222,10 +227,11 @@ class ViscoelasticRestitution(CollisionRule):
     def kernels(self):
         return {"pair": viscoelastic_pair, "wall": viscoelastic_wall}
 
-    def params(self):
+    def derive(self):
         u, eps, coef = master_curve()
-        n = len(u) - 1
         # tail ε ∝ u^−p beyond U_MAX, p from the last interval
         p = -math.log(eps[-1] / eps[-2]) / math.log(u[-1] / u[-2])
-        head = [self.stiffness, self.dissipation, eps[-1], p, self.t_contact, n, u[1] - u[0]]
-        return np.concatenate((head, coef.ravel(), [self.beta0, self.mu]))
+        return {"stiffness": self.stiffness, "tail": [eps[-1], p], "node_spacing": u[1] - u[0], "spline": coef.ravel()}
+
+
+PAR = ViscoelasticRestitution.index()

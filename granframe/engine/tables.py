@@ -1,0 +1,40 @@
+"""Column layouts of the compiled scheduler's arrays, and the codes its loop returns.
+
+Per-sphere arrays (one row per sphere, permuted together when rows are re-sorted):
+
+* ``P`` — the particle table (float64, :mod:`granframe.core.layout`);
+* ``tags`` — int64 columns below: motion phase, ledger channel of the current segment, trajectory
+  counter (raised whenever the sphere's motion changes, so predictions made against an older
+  trajectory can be recognised as stale), rapid-collision count, cell;
+* ``pred_t`` / ``pred_i`` — the sphere's earliest predicted interaction (pair, wall or segment
+  end) and its next cell crossing: times (float64) and what they are (int64).
+"""
+
+# ``tags`` columns
+PHASE, CHAN, COUNT, RAPID, CELL = range(5)
+NTAGS = 5
+
+# ``pred_t`` columns: time of the earliest interaction, time of the next cell crossing (s)
+EVENT_TIME, CROSSING_TIME = range(2)
+# ``pred_i`` columns: kind of interaction, partner (sphere or wall id), the partner's trajectory
+# counter when predicted, the side through which the sphere leaves its cell (0 +x, 1 −x, 2 +y, 3 −y)
+KIND, PARTNER, PARTNER_COUNT, SIDE = range(4)
+# interaction kinds
+NOTHING, PAIR, WALL, SEGMENT_END = range(4)
+
+# ``settings`` (float64): stop time (s), stop energy (J), total energy (J), collapse interval (s),
+# cell widths (m), box size (m)
+STOP_TIME, STOP_ENERGY, TOTAL_ENERGY, COLLAPSE_DT, CELL_WX, CELL_WY, LX, LY = range(8)
+NSETTINGS = 8
+# ``settings_int`` (int64): event budget, stop when all rest (0/1), collapse count, cells per axis,
+# periodic box (0/1)
+EVENT_BUDGET, STOP_AT_REST, COLLAPSE_COUNT, NCX, NCY, PERIODIC = range(6)
+NSETTINGS_INT = 6
+
+# ``result`` (float64): the time at which the loop stopped (s)
+TIME = 0
+# ``result_int`` (int64): status code, the spheres of a collapse, events processed, and the last
+# physical event (kind as granframe.core.layout.EV_*, its sphere, its partner: sphere, wall or −1)
+STATUS, COLLAPSE_I, COLLAPSE_J, EVENTS, LAST_KIND, LAST_I, LAST_J = range(7)
+NRESULT_INT = 7
+
