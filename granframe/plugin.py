@@ -46,10 +46,10 @@ from .core.layout import (
 )
 from .core.roots import first_contact
 from .core.state import State
-from .core.validation import in_range, non_negative, one_of, positive, to_float
+from .core.validation import in_range, non_negative, one_of, positive, to_float, to_optional_float
 from .initial import random_velocities
 from .physics.base import Boundary, CollisionRule, KernelSource, SubstrateModel, nested, parameter, setting
-from .physics.boundary import Periodic, Rectangle, Walls
+from .physics.boundary import Periodic, Rectangle, Walls, wall_rule_from
 from .physics.collision import ConstantRestitution, VelocityDependentRestitution, bizon_restitution
 from .physics.impulse import (
     coulomb_capped_beta,
@@ -72,7 +72,7 @@ __all__ = [
     # writing a strategy
     "Boundary", "CollisionRule", "KernelSource", "SubstrateModel", "kernel", "nested", "parameter", "setting",
     # validators for fields
-    "in_range", "non_negative", "one_of", "positive", "to_float",
+    "in_range", "non_negative", "one_of", "positive", "to_float", "to_optional_float",
     # the particle table (columns of P), motion phases and ledger channels
     "APPROACH_FLOOR", "AX", "AY", "BX", "BY", "BZ", "INERTIA", "MASS", "NCOL", "RADIUS", "TEND", "TLOC", "VX", "VY",
     "WX", "WY", "WZ", "X", "Y", "REST", "ROLL", "SLIP", "LEDGER_KINETIC", "LEDGER_OTHER", "LEDGER_PAIR",
@@ -84,5 +84,5 @@ __all__ = [
     "first_contact",
     # built-in strategies to wrap or extend, states, constants
     "ConstantRestitution", "NoSubstrate", "Periodic", "Rectangle", "RollingFriction", "RollingKineticFriction",
-    "VelocityDependentRestitution", "Walls", "State", "random_velocities", "G_STANDARD",
+    "VelocityDependentRestitution", "Walls", "wall_rule_from", "State", "random_velocities", "G_STANDARD",
 ]

@@ -58,7 +58,7 @@ class Observer:
         if (every is None) == (times is None):
             raise ValueError("Observer needs exactly one of every= (s) or times= (s)")
         if every is not None and not (_is_real(every) and 0 < every < math.inf):
-            raise ValueError(f"Observer.every = {every!r} is out of range: allowed 0 < every < inf (s)")
+            raise ValueError(f"Observer.every = {every!r} is out of range: allowed every > 0, finite (s)")
         self.callback = callback
         self.every = every
         self.times = None if times is None else np.sort(np.asarray(times, dtype=float))

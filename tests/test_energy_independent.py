@@ -529,8 +529,6 @@ def test_random_runs_match_shadow(seed, combo, n):
     step_and_check(sim, until=0.2, max_steps=1500)
 
 
-@pytest.mark.xfail(strict=True, reason="Simulation caches its snapshot per time: a second event at the same "
-                                       "time leaves sim.state/sim.ledger stale (reported to the lead)")
 def test_state_is_fresh_after_an_event_at_the_same_time():
     """Two mirror-image pairs collide at the same instant; after the second event both have exchanged."""
     s = gf.State([(0.02, 0.05), (0.035, 0.05), (0.02, 0.15), (0.035, 0.15)],

@@ -161,7 +161,8 @@ def test_checkpoint_round_trip_under_both_schedulers(scheduler):
         return gf.Simulation(start, gf.ConstantRestitution(0.8, 0.1), gf.RollingKineticFriction(),
                              gf.Walls(box, alpha=0.7), scheduler=scheduler)
 
-    straight = build()
+    straight = build()  # the same run, continued without a checkpoint
+    straight.run(until=0.1)
     straight.run(until=0.3)
     halfway = build()
     halfway.run(until=0.1)

@@ -35,12 +35,12 @@ def test_describe_all_lists_builtins_with_parameters():
     params = {p["name"]: p for p in const["parameters"]}
     assert list(params) == ["alpha", "beta", "t_contact"]
     assert params["alpha"]["default"] == 1.0 and params["beta"]["default"] == -1.0
-    assert "(s)" in params["t_contact"]["doc"]
+    assert params["t_contact"]["units"] == "s" and "sustained contacts" in params["t_contact"]["doc"]
     walls = {p["name"]: p for p in entries[("boundary", "walls")]["parameters"]}
     assert walls["size"]["required"] and walls["size"]["default"] is None
     assert not walls["rule"]["required"]  # computed from alpha, beta
     rk = {p["name"]: p for p in entries[("substrate", "rolling_kinetic")]["parameters"]}
-    assert rk["mu_k"]["doc"].startswith("``mu_k`` — kinetic")
+    assert rk["mu_k"]["doc"].startswith("kinetic (sliding) friction") and rk["mu_k"]["units"] == "1"
     kinds = [e["kind"] for e in registry.describe_all()]
     assert kinds == sorted(kinds, key=list(registry.GROUPS).index)
 

@@ -56,3 +56,10 @@ def is_nrt_free(dispatcher) -> bool:
 def uncached_kernel(func=None, **options):
     """:func:`kernel` that is not cached on disk (for functions defined where they cannot be imported again)."""
     return kernel(func, **{**options, "cache": False})
+
+
+def uncached_njit(func=None, **options):
+    """``numba.njit`` that is not cached on disk (for KernelSource code written with ``@njit``)."""
+    options["cache"] = False
+    decorate = numba.njit(**options)
+    return decorate if func is None else decorate(func)

@@ -14,6 +14,9 @@ def _real(value, self, field):
 
 #: attrs converter to float whose error names the class and the field
 to_float = attrs.Converter(_real, takes_self=True, takes_field=True)
+#: the same, leaving None (a value not given) alone
+to_optional_float = attrs.Converter(lambda value, self, field: None if value is None else _real(value, self, field),
+                                    takes_self=True, takes_field=True)
 
 
 def in_range(lo=-math.inf, hi=math.inf, *, lo_open=False, hi_open=False):

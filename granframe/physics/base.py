@@ -58,7 +58,7 @@ from typing import Callable, ClassVar
 import attrs
 import numpy as np
 
-from ..core.kernel import uncached_kernel
+from ..core.kernel import uncached_kernel, uncached_njit
 from ..core.validation import to_float
 
 KernelMap = dict[str, Callable]
@@ -121,7 +121,7 @@ class KernelSource:
 
         names = {key: f"_use_{key}" for key in self.uses}
         namespace = {name: getattr(plugin, name) for name in plugin.__all__}
-        namespace.update({"kernel": uncached_kernel, "np": np, "math": math})
+        namespace.update({"kernel": uncached_kernel, "njit": uncached_njit, "np": np, "math": math})
         for key, value in self.uses.items():
             namespace[names[key]] = value.build() if isinstance(value, KernelSource) else value
         exec(compile(self.text("_kernel", names), "<granframe.KernelSource>", "exec"), namespace)

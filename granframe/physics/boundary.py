@@ -12,7 +12,7 @@ from ..core.kernel import kernel
 
 from ..core.roots import first_contact
 from ..core.layout import APPROACH_FLOOR, AX, AY, RADIUS, TLOC, VX, VY, X, Y
-from ..core.validation import in_range, to_float
+from ..core.validation import in_range, to_optional_float
 from .base import Boundary, CollisionRule, setting
 from .collision import ConstantRestitution
 
@@ -119,6 +119,21 @@ def identity_image(dx, dy, params):
     return dx, dy
 
 
+def wall_rule_from(owner, alpha, beta, rule):
+    """The wall rule of a boundary given ``alpha``/``beta`` (None: not given) and/or ``rule``.
+
+    Without a rule it is ``ConstantRestitution(alpha, beta)`` (defaults 1, −1). With one, a given
+    ``alpha`` or ``beta`` must be the rule's own: two different wall rules are refused, not ignored.
+    """
+    if rule is None:
+        return ConstantRestitution(1.0 if alpha is None else alpha, -1.0 if beta is None else beta)
+    for name, value in (("alpha", alpha), ("beta", beta)):
+        if value is not None and getattr(rule, name, None) != value:
+            raise ValueError(f"{type(owner).__name__}: {name} = {value!r} disagrees with rule = {rule!r}; alpha and "
+                             "beta set the default wall rule ConstantRestitution(alpha, beta): give one or the other")
+    return rule
+
+
 class Rectangle(Boundary):
     """A box ``[0, Lx] × [0, Ly]`` (m); its kernels read the side lengths ``lx``, ``ly``."""
 
@@ -134,27 +149,28 @@ class Walls(Rectangle):
 
     Wall collisions use ``rule`` (any :class:`~granframe.physics.base.CollisionRule`; its ``wall``
     kernel); without one, ``ConstantRestitution(alpha, beta)``. ``Walls(size, alpha=1, beta=-1)``
-    are elastic, smooth walls. ``alpha``/``beta`` and ``rule`` exclude each other. The paper uses
-    α_w = α_p, β_w = β_p (constant).
+    are elastic, smooth walls. Given together, ``alpha``/``beta`` must be the rule's own (two
+    different wall rules are refused). The paper uses α_w = α_p, β_w = β_p (constant).
     """
 
     size: tuple = setting(converter=_size, validator=_check_size, units="m", doc="box side lengths (Lx, Ly)")
-    alpha: float = setting(1.0, converter=to_float, validator=in_range(0.0, 1.0), units="1",
-                           doc="normal restitution α_w of the default wall rule (not with rule)")
-    beta: float = setting(-1.0, converter=to_float, validator=in_range(-1.0, 1.0), units="1",
-                          doc="tangential restitution β_w of the default wall rule (not with rule)")
-    rule: CollisionRule | None = setting(None, validator=attrs.validators.optional(
-        attrs.validators.instance_of(CollisionRule)), doc="collision rule at the walls (default: alpha, beta)")
+    alpha: float = setting(None, converter=to_optional_float, validator=attrs.validators.optional(in_range(0.0, 1.0)),
+                           units="1", doc="normal restitution α_w of the wall rule ConstantRestitution(alpha, beta)")
+    beta: float = setting(None, converter=to_optional_float, validator=attrs.validators.optional(in_range(-1.0, 1.0)),
+                          units="1", doc="tangential restitution β_w of the wall rule ConstantRestitution(alpha, beta)")
+    rule: CollisionRule = setting(None, validator=attrs.validators.optional(attrs.validators.instance_of(CollisionRule)),
+                                  doc="collision rule at the walls (default ConstantRestitution(alpha, beta))")
     periodic = False
 
     def __attrs_post_init__(self):
-        if self.rule is not None and (self.alpha, self.beta) != (1.0, -1.0):
-            raise ValueError(f"Walls: alpha = {self.alpha!r}, beta = {self.beta!r} set the default wall rule and cannot "
-                             f"be combined with rule = {self.rule!r}: give the rule its own restitutions")
+        object.__setattr__(self, "rule", wall_rule_from(self, self.alpha, self.beta, self.rule))
+        for name in ("alpha", "beta"):
+            if getattr(self, name) is None and hasattr(self.rule, name):
+                object.__setattr__(self, name, getattr(self.rule, name))
 
     @property
     def wall_rule(self):
-        return self.rule if self.rule is not None else ConstantRestitution(self.alpha, self.beta)
+        return self.rule
 
     def kernels(self):
         return {"wall_time": box_wall_time, "wall_normal": box_wall_normal, "image": identity_image}

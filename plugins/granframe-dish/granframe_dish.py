@@ -50,7 +50,6 @@ from granframe.plugin import (
     Y,
     Boundary,
     CollisionRule,
-    ConstantRestitution,
     KernelSource,
     State,
     first_contact,
@@ -61,7 +60,9 @@ from granframe.plugin import (
     positive,
     random_velocities,
     setting,
+    to_optional_float,
     wall_contact_velocity,
+    wall_rule_from,
 )
 
 __all__ = ["CircularDish", "dish_state"]
@@ -216,12 +217,12 @@ class CircularDish(Boundary):
     centre: tuple = setting(attrs.Factory(lambda self: (self.radius, self.radius), takes_self=True),
                             converter=_centre, validator=_check_centre, units="m",
                             doc="centre (x, y) of the dish; default (R, R)")
-    alpha: float = setting(1.0, converter=float, validator=in_range(0.0, 1.0), units="1",
-                           doc="normal restitution of the default wall rule (not with rule)")
-    beta: float = setting(-1.0, converter=float, validator=in_range(-1.0, 1.0), units="1",
-                          doc="tangential restitution of the default wall rule (−1 smooth; not with rule)")
-    rule: CollisionRule | None = setting(None, validator=attrs.validators.optional(
-        attrs.validators.instance_of(CollisionRule)), doc="collision rule at the wall; default ConstantRestitution(alpha, beta)")
+    alpha: float = setting(None, converter=to_optional_float, validator=attrs.validators.optional(in_range(0.0, 1.0)),
+                           units="1", doc="normal restitution of the wall rule ConstantRestitution(alpha, beta)")
+    beta: float = setting(None, converter=to_optional_float, validator=attrs.validators.optional(in_range(-1.0, 1.0)),
+                          units="1", doc="tangential restitution of the wall rule (−1 smooth)")
+    rule: CollisionRule = setting(None, validator=attrs.validators.optional(attrs.validators.instance_of(CollisionRule)),
+                                  doc="collision rule at the wall; default ConstantRestitution(alpha, beta)")
     graze_angle: float = setting(0.01, converter=float, validator=in_range(0.0, 0.5), units="rad",
                                  doc="wall contacts at impact angles below this steer the sphere along the wall, "
                                      "leaving at half this angle (a polygon of chords); 0 disables")
@@ -229,9 +230,7 @@ class CircularDish(Boundary):
     derived = {"cx": 1, "cy": 1}
 
     def __attrs_post_init__(self):
-        if self.rule is not None and (self.alpha, self.beta) != (1.0, -1.0):
-            raise ValueError(f"CircularDish: alpha = {self.alpha!r}, beta = {self.beta!r} set the default wall rule "
-                             f"and cannot be combined with rule = {self.rule!r}: give the rule its own restitutions")
+        object.__setattr__(self, "rule", wall_rule_from(self, self.alpha, self.beta, self.rule))
 
     def derive(self):
         return {"cx": self.centre[0], "cy": self.centre[1]}
@@ -243,8 +242,7 @@ class CircularDish(Boundary):
 
     @property
     def wall_rule(self):
-        rule = self.rule if self.rule is not None else ConstantRestitution(self.alpha, self.beta)
-        return _DishWallRule(rule, self.graze_angle)
+        return _DishWallRule(self.rule, self.graze_angle)
 
     def kernels(self):
         return {"wall_time": dish_wall_time, "wall_normal": dish_wall_normal, "image": dish_image}
