@@ -16,6 +16,7 @@ from .engine.scheduler import Scheduler
 from .physics.base import Boundary, CollisionRule, SubstrateModel
 from .initial import lattice_state, paper_initial_state, thermalize
 from .config import ConfigError, load_config
+from .workflow import build as _build  # noqa: F401  (gives Simulation.from_config its builder)
 
 __all__ = [
     "Boundary",

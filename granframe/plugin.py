@@ -48,8 +48,9 @@ from .core.roots import first_contact
 from .core.state import State
 from .core.validation import in_range, non_negative, one_of, positive, to_float, to_optional_float
 from .initial import random_velocities
-from .physics.base import Boundary, CollisionRule, KernelSource, SubstrateModel, nested, parameter, setting
+from .physics.base import Boundary, CollisionRule, SubstrateModel, nested, parameter, setting
 from .physics.boundary import Periodic, Rectangle, Walls, wall_rule_from
+from .physics.kernel_source import KernelSource
 from .physics.collision import ConstantRestitution, VelocityDependentRestitution, bizon_restitution
 from .physics.impulse import (
     coulomb_capped_beta,

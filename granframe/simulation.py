@@ -135,15 +135,19 @@ class Simulation:
         self.scheduler = scheduler
         self._set_state(state, float(time))
 
+    #: ``f(config, state) -> Simulation``: installed by :mod:`granframe.workflow.build`, the layer that reads
+    #: configurations (it sits above this module, which therefore never imports it)
+    config_builder: Callable | None = None
+
     @classmethod
     def from_config(cls, config, state: State | None = None) -> "Simulation":
         """Build the simulation a run configuration describes (a RunConfig, a TOML path or a dict).
 
         The initial state follows the configuration (e.g. the paper's protocol) unless ``state`` is given.
         """
-        from .workflow.build import build_simulation  # the one upward import: config and workflow build on this
-
-        return build_simulation(config, state)
+        if Simulation.config_builder is None:
+            raise RuntimeError("Simulation.from_config needs granframe.workflow: import granframe first")
+        return Simulation.config_builder(config, state)
 
     # ------------------------------------------------------------------ state
     def _set_state(self, state: State, time: float) -> None:

@@ -17,7 +17,8 @@ from numba import njit
 import granframe as gf
 from granframe.core import layout as L
 from granframe.physics.impulse import pair_impulse
-from granframe.physics.base import CollisionRule, KernelSource, SubstrateModel
+from granframe.physics.base import CollisionRule, SubstrateModel
+from granframe.physics.kernel_source import KernelSource
 
 from conftest import A, random_state
 

@@ -27,7 +27,7 @@ from numba.core.registry import CPUDispatcher
 
 from .. import __version__
 from ..core.kernel import NRT_FREE, is_nrt_free
-from ..physics.base import KernelSource, is_index
+from ..physics.kernel_source import KernelSource, is_index
 
 _TEMPLATE = Path(__file__).with_name("loop.py")
 _PACKAGE = Path(__file__).resolve().parents[1]
@@ -61,7 +61,7 @@ def _importable(func) -> tuple[str, str] | None:
 
 
 #: the sources a compiled loop can depend on (kernel modules outside these are hashed one by one)
-_ENGINE_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py", "plugin.py")
+_ENGINE_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py")
 
 
 def _package_digest() -> str:
@@ -96,8 +96,9 @@ def loop_module(kernels: dict[str, object]):
     if not cacheable:
         lines.insert(0, "from granframe.engine.codegen import dynamic_kernel as _dynamic_kernel\n")
     if defs:
-        # KernelSource code sees the plug-in surface, as documented in granframe.plugin
-        lines.insert(0, "from collections import namedtuple as _namedtuple\nfrom granframe.plugin import *  # noqa: F403\n")
+        # KernelSource code sees the names of granframe.physics.kernel_source
+        lines.insert(0, "from collections import namedtuple as _namedtuple\n"
+                        "from granframe.physics.kernel_source import *  # noqa: F403\n")
     template = _TEMPLATE.read_text()
     head, rest = template.split(_START)
     _, tail = rest.split(_END)

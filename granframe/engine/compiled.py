@@ -75,8 +75,9 @@ class CompiledScheduler(Scheduler):
         self.settings[[T.CELL_WX, T.CELL_WY, T.LX, T.LY]] = cwx, cwy, *sim.boundary.size
         self.settings[T.COLLAPSE_DT] = sim.collapse_dt
         collapse_count = sim.collapse_count if sim.collapse_possible else np.iinfo(np.int64).max
-        self.settings_int[[T.COLLAPSE_COUNT, T.NCX, T.NCY, T.PERIODIC]] = (
-            collapse_count, ncx, ncy, int(sim.boundary.periodic))
+        periodic = sim.boundary.periodic
+        self.settings_int[[T.COLLAPSE_COUNT, T.NCX, T.NCY, T.PERIODIC, T.IMAGES_X, T.IMAGES_Y]] = (
+            collapse_count, ncx, ncy, int(periodic), int(periodic and ncx == 3), int(periodic and ncy == 3))
         self.P = np.ascontiguousarray(table.copy())
         self.P[:, L.TLOC] = sim.time
         self.tags = np.zeros((n, T.NTAGS), dtype=np.int64)

@@ -64,10 +64,14 @@ from granframe.engine.tables import (
     EVENT_BUDGET,
     EVENT_TIME,
     EVENTS,
+    IMAGES_X,
+    IMAGES_Y,
     KIND,
     LAST_I,
     LAST_J,
     LAST_KIND,
+    LX,
+    LY,
     NCX,
     NCY,
     NOTHING,
@@ -113,8 +117,11 @@ def begin_segment(P, tags, ledger, nphase, sub_params, i, t):
 
 
 @kernel(inline="always")
-def pair_time(P, bnd_params, i, j, t):
+def pair_time(P, bnd_params, i, j, t, shift_x, shift_y):
     """Earliest approach-contact time ≥ t of spheres i and j on their current segments, or inf.
+
+    The displacement is the boundary's minimum image plus ``(shift_x, shift_y)`` (m): a whole
+    number of periods when other images of j have to be looked at too.
 
     Gap g(s) = |Δr + Δv s + ½ΔA s²|² − σ², a quartic (a quadratic when ΔA = 0, the hard-disk fast
     path). Approach speeds |Δv·n| below 1e-12 of the speeds (or below ``APPROACH_FLOOR``), and
@@ -138,6 +145,9 @@ def pair_time(P, bnd_params, i, j, t):
     dx = P[i, X] + si * (P[i, VX] + 0.5 * si * axi) - P[j, X] - sj * (P[j, VX] + 0.5 * sj * axj)
     dy = P[i, Y] + si * (P[i, VY] + 0.5 * si * ayi) - P[j, Y] - sj * (P[j, VY] + 0.5 * sj * ayj)
     dx, dy = boundary_image(dx, dy, bnd_params)
+    if shift_x != 0.0 or shift_y != 0.0:
+        dx += shift_x
+        dy += shift_y
     dvx = vxi - vxj
     dvy = vyi - vyj
     dax = axi - axj
@@ -185,12 +195,26 @@ def pair_time(P, bnd_params, i, j, t):
 
 
 @kernel(inline="always")
-def scan_cell(P, tags, cell_head, cell_links, pred_i, bnd_params, i, c, t, best):
-    """Look for the earliest pair event of i with the spheres of cell c; returns the best time (s)."""
+def scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bnd_params, i, c, t, best):
+    """Look for the earliest pair event of i with the spheres of cell c; returns the best time (s).
+
+    On a periodic axis of only 3 cells, two images of a sphere lie in neighbouring cells, so the
+    images one period beyond the nearest are looked at too.
+    """
+    kx = settings_int[IMAGES_X]
+    ky = settings_int[IMAGES_Y]
     j = cell_head[c]
     while j >= 0:
         if j != i:
-            tij = pair_time(P, bnd_params, i, j, t)
+            if kx == 0 and ky == 0:
+                tij = pair_time(P, bnd_params, i, j, t, 0.0, 0.0)
+            else:
+                tij = INF
+                for ox in range(-kx, kx + 1):
+                    for oy in range(-ky, ky + 1):
+                        tk = pair_time(P, bnd_params, i, j, t, ox * settings[LX], oy * settings[LY])
+                        if tk < tij:
+                            tij = tk
             if tij < best:
                 best = tij
                 pred_i[i, KIND] = PAIR
@@ -222,15 +246,22 @@ def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_i
         for oy in range(-1, 2):
             cn = cells.neighbour(cx + ox, cy + oy, ncx, ncy, periodic)
             if cn >= 0:
-                best = scan_cell(P, tags, cell_head, cell_links, pred_i, bnd_params, i, cn, t, best)
+                best = scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bnd_params, i, cn, t,
+                                 best)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
 
 @kernel
 def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t):
-    """Move sphere i into the next cell and look for pair events with the three newly adjacent cells."""
+    """Move sphere i into the next cell and look for pair events with the three newly adjacent cells.
+
+    On a periodic axis of 3 cells every cell stays adjacent and images change: i is predicted anew.
+    """
     cx, cy, dx, dy = cells.move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, i)
+    if (dx != 0 and settings_int[IMAGES_X] != 0) or (dy != 0 and settings_int[IMAGES_Y] != 0):
+        predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
+        return
     ncx = settings_int[NCX]
     ncy = settings_int[NCY]
     periodic = settings_int[PERIODIC] != 0
@@ -241,7 +272,8 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
         else:
             cn = cells.neighbour(cx + k, cy + dy, ncx, ncy, periodic)
         if cn >= 0:
-            best = scan_cell(P, tags, cell_head, cell_links, pred_i, bnd_params, i, cn, t, best)
+            best = scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bnd_params, i, cn, t,
+                                 best)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 

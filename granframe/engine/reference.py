@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core import layout as L
 from ..core.roots import first_contact
-from ..physics.base import KernelSource
+from ..physics.kernel_source import KernelSource
 from .scheduler import Scheduler
 from . import scheduler as S
 from .compiled import kernel_map, parameter_arrays
@@ -90,11 +90,32 @@ class ReferenceScheduler(Scheduler):
         self.ledger[chan] += e0 - self._energy(i)
 
     def _pair_time(self, i, j, t):
-        """Earliest contact of i and j (both synchronised at t): roots of |Δr(s)|² − σ²."""
+        """(earliest contact of i and j, both synchronised at t; time up to which that answer holds).
+
+        In a periodic box the images of j one period beyond the nearest are looked at too; that
+        covers every contact while the displacement changes by less than half a period, which sets
+        the time the answer holds (after it the pair is looked at again).
+        """
         P = self.P
-        dr = np.array(self.image(P[i, L.X] - P[j, L.X], P[i, L.Y] - P[j, L.Y], self.params[3]))
+        nearest = np.array(self.image(P[i, L.X] - P[j, L.X], P[i, L.Y] - P[j, L.Y], self.params[3]))
         dv = P[i, L.VX : L.VY + 1] - P[j, L.VX : L.VY + 1]
         da = P[i, L.AX : L.AY + 1] - P[j, L.AX : L.AY + 1]
+        if not self.periodic:
+            return self._contact_time(i, j, t, nearest, dv, da), math.inf
+        half = 0.5 * min(self.size)
+        # |dv| s + |da| s²/2 = L/2
+        a, b = 0.5 * np.hypot(*da), np.hypot(*dv)
+        holds = t + (half / b if a == 0.0 else (-b + math.sqrt(b * b + 4 * a * half)) / (2 * a)) if a or b else math.inf
+        best = math.inf
+        for kx in (-1, 0, 1):
+            for ky in (-1, 0, 1):
+                dr = nearest + (kx * self.size[0], ky * self.size[1])
+                best = min(best, self._contact_time(i, j, t, dr, dv, da))
+        return best, holds
+
+    def _contact_time(self, i, j, t, dr, dv, da):
+        """Earliest contact of i and j at displacement dr: roots of |dr + dv s + da s²/2|² − σ²."""
+        P = self.P
         sigma = P[i, L.RADIUS] + P[j, L.RADIUS]
         # |dr + dv s + da s²/2|² − σ² as a quartic in s
         c1 = 2 * dr @ dv
@@ -122,8 +143,9 @@ class ReferenceScheduler(Scheduler):
         t = sim.time
         done = 0
         while done < max_events:
-            # every candidate event, from scratch
+            # every candidate event, from scratch; a pair's answer may hold only up to some time
             best, kind, who = math.inf, None, None
+            recheck = math.inf
             for i in range(n):
                 if P[i, L.TEND] < best:
                     best, kind, who = P[i, L.TEND], "end", (i,)
@@ -131,9 +153,14 @@ class ReferenceScheduler(Scheduler):
                 if tw < best:
                     best, kind, who = tw, "wall", (i, wall)
                 for j in range(i + 1, n):
-                    tp = self._pair_time(i, j, t)
+                    tp, holds = self._pair_time(i, j, t)
+                    recheck = min(recheck, holds)
                     if tp < best:
                         best, kind, who = tp, "pair", (i, j)
+            if recheck < best and recheck <= until:
+                self._move_all(recheck)  # no event: look at every pair again from there
+                t = recheck
+                continue
             if best > until or best == math.inf:
                 if until < math.inf:
                     self._move_all(until)

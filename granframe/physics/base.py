@@ -51,14 +51,11 @@ from __future__ import annotations
 
 import abc
 import collections
-import math
-import textwrap
 from typing import Callable, ClassVar
 
 import attrs
 import numpy as np
 
-from ..core.kernel import uncached_kernel, uncached_njit
 from ..core.validation import to_float
 
 KernelMap = dict[str, Callable]
@@ -84,53 +81,6 @@ def nested(default=attrs.NOTHING, *, doc: str, kind=None, **field_options):
     validator = attrs.validators.instance_of(kind) if kind is not None else None
     return attrs.field(default=default, validator=validator,
                        metadata={"units": None, "doc": doc, "kernel": "nested"}, **field_options)
-
-
-@attrs.frozen
-class KernelSource:
-    """A kernel given as source text that calls other kernels: the way to write a *wrapper*.
-
-    ``code`` defines one function named ``{name}`` (a format placeholder) decorated with
-    ``@kernel``; every kernel it calls is a placeholder too, bound in ``uses``
-    (``{placeholder: value}``, each a compiled kernel, another KernelSource, or a parameter index
-    from :meth:`Strategy.index`). The code generator pastes the text into the generated loop module
-    with the placeholders replaced by the names it binds, so a wrapper around any rule is compiled
-    into the loop and cached like a built-in. Example (a rule that is elastic for slow impacts,
-    else defers to ``inner``; its fields ``threshold = parameter(...)``, ``inner = nested(...)``)::
-
-        KernelSource('''
-        @kernel
-        def {name}(P, i, j, nx, ny, t, tlast, params):
-            if ... < params[{par}.threshold]:
-                {elastic}(P, i, j, nx, ny, 1.0, -1.0)
-            else:
-                {inner}(P, i, j, nx, ny, t, tlast, params[{par}.inner:])
-        ''', uses={"elastic": pair_impulse, "inner": rule.kernels()["pair"], "par": MyRule.index()})
-    """
-
-    code: str
-    uses: dict = attrs.field(factory=dict)
-
-    def text(self, name: str, names: dict) -> str:
-        """The code with ``{name}`` and every placeholder replaced by the given names."""
-        return textwrap.dedent(self.code).strip("\n").format(name=name, **names) + "\n"
-
-    def build(self):
-        """Compile this kernel on its own (not cached): for direct calls and the reference scheduler."""
-        from .. import plugin  # the names KernelSource code sees (the module sits above physics)
-
-        names = {key: f"_use_{key}" for key in self.uses}
-        namespace = {name: getattr(plugin, name) for name in plugin.__all__}
-        namespace.update({"kernel": uncached_kernel, "njit": uncached_njit, "np": np, "math": math})
-        for key, value in self.uses.items():
-            namespace[names[key]] = value.build() if isinstance(value, KernelSource) else value
-        exec(compile(self.text("_kernel", names), "<granframe.KernelSource>", "exec"), namespace)
-        return namespace["_kernel"]
-
-
-def is_index(value) -> bool:
-    """True for a parameter index (a namedtuple of ints, as :meth:`Strategy.index` returns)."""
-    return isinstance(value, tuple) and hasattr(value, "_fields") and all(isinstance(v, int) for v in value)
 
 
 class Strategy(abc.ABC):

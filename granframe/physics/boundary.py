@@ -114,7 +114,7 @@ def box_wall_normal(P, i, wall, params):
     return 0.0, -1.0
 
 
-@kernel
+@kernel(inline="always")
 def identity_image(dx, dy, params):
     return dx, dy
 
@@ -186,16 +186,25 @@ class Walls(Rectangle):
 # ----------------------------------------------------------------------------- periodic
 
 
-@kernel
+@kernel(inline="always")
 def no_wall_time(P, i, t_from, t_to, params):
     return INF, -1
 
 
-@kernel
+@kernel(inline="always")
 def minimum_image(dx, dy, params):
+    """The nearest image of a displacement between two spheres of the box (|dx| < 1.5 Lx, |dy| < 1.5 Ly)."""
     lx = params[BOX.lx]
     ly = params[BOX.ly]
-    return dx - lx * np.rint(dx / lx), dy - ly * np.rint(dy / ly)
+    if dx > 0.5 * lx:
+        dx -= lx
+    elif dx < -0.5 * lx:
+        dx += lx
+    if dy > 0.5 * ly:
+        dy -= ly
+    elif dy < -0.5 * ly:
+        dy += ly
+    return dx, dy
 
 
 @attrs.define(frozen=True)
@@ -214,6 +223,11 @@ class Periodic(Rectangle):
 
     def check_inside(self, positions, radius):
         _check_inside_rectangle(positions, radius, self.size, True)
+        sigma = 2.0 * float(np.max(radius))
+        for name, side in zip(("Lx", "Ly"), self.size):
+            if side < 3.0 * sigma:
+                raise ValueError(f"Periodic.size: {name} = {side!r} m is out of range: a periodic box must be at least 3 "
+                                 f"contact distances wide ({3.0 * sigma!r} m for spheres of diameter {sigma!r} m)")
 
 
 BOX = Rectangle.index()

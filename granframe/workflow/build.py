@@ -48,6 +48,9 @@ def build_simulation(config, state: State | None = None, progress=None) -> Simul
                       collapse_count=cfg.run.collapse_count, stop_ratio=cfg.run.stop_ratio)
 
 
+Simulation.config_builder = build_simulation  # Simulation.from_config: this layer knows configurations
+
+
 def config_of_run(path) -> RunConfig:
     """The :class:`~granframe.config.RunConfig` stored in a run file (an output is a valid input)."""
     return load_config(parse_toml(read_config_text(path), str(path)))
