@@ -150,8 +150,6 @@ def test_config_reference_page_is_in_sync():
         assert f"| `{name}` |" in block.group(1)
 
 
-@pytest.mark.xfail(strict=True, reason="needs units and doc metadata on every built-in strategy field (issue 10, "
-                   "lead); remove this marker when the test passes")
 def test_reference_shows_units_and_doc_of_every_builtin_strategy_field():
     missing = []
     for entry in registry.describe_all():
