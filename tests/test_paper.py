@@ -155,3 +155,4 @@ def test_report_template_types_no_number():
     prose = re.sub(r"Fig(ure)?s?\. \d+|Tables? I+|2-D|⟨v²⟩/2|E/E0|E0", "", prose)
     assert not re.search(r"\d", prose), re.findall(r".{20}\d.{20}", prose)
     assert {"source_digest", "commit", "claims_table", "start_energy"} <= names
+

@@ -38,7 +38,8 @@ class Plan:
     sizes: tuple = (50, 100, 200, 500, 1000, 1600)
     periodic_sizes: tuple = (200, 500, 1000, 1600)
     big: int = 1600  #: N of Fig. 4 and of the periodic box (Figs 16–18)
-    speed_factors: tuple = (0.5, 2.0, 4.0)  #: start speed scales (× the configs' max_speed) for figS4
+    speed_factors: tuple = (0.5, 2.0, 4.0)  #: start speed scales (× the configs' max_speed), N = 500, figS4
+    big_speed_factors: tuple = (0.5,)  #: the same for N = big (a faster start of 1600 spheres costs minutes)
     collisions_per_particle: float | None = None  #: None: as in the config files (1000)
     t_sample: float = 10.0  #: sampling window of the friction runs
     t_stop: float | None = None  #: None: the configs' stopping time (1e4 s) for the frictionless runs
@@ -48,6 +49,7 @@ class Plan:
 
 FULL = Plan()
 QUICK = Plan(seeds=(1, 2), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=1000, speed_factors=(0.5, 2.0),
+             big_speed_factors=(0.5,),
              collisions_per_particle=200, t_sample=8.0, t_stop=100.0, measure_events=50_000)
 
 
@@ -170,7 +172,7 @@ def _tasks(plan: Plan):
                                  {"substrate.rolling_law": "force"})
             out.append(("rolling_law_force", n, cfg, False, friction_times[:2], ()))
             speed = base["walls_friction"]["particles"]["initial"]["max_speed"]
-            for f in plan.speed_factors:
+            for f in plan.speed_factors if n == 500 else plan.big_speed_factors:
                 cfg = with_overrides(override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp),
                                      {"particles.initial.max_speed": f * speed})
                 out.append(("speed_sweep", (n, f * speed), cfg, False, friction_times[:2], ()))

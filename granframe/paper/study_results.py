@@ -41,6 +41,7 @@ OBSERVABLES = (
     ("wall_pair", 500, "wall / pair loss per collision", "", None),
     ("sustained", 500, "sustained contacts per run", "", None),
     ("sustained_energy", 500, "energy of sustained contacts / E0", "", None),
+    ("collapse", 1600, "inelastic collapses (of the seeds), N = 1600", "", None),
 )
 #: targets of the joint search: every observable with a paper value, and the pair the issue asks about
 TARGETS = {"all": [o for o in OBSERVABLES if o[4]],
@@ -103,15 +104,31 @@ def observe(path) -> dict:
     return out
 
 
+def _error(path) -> str:
+    try:
+        with open_run(path) as f:
+            e = f.attrs.get("error", "")
+            return e.decode() if isinstance(e, bytes) else str(e)
+    except (OSError, FileNotFoundError):
+        return ""
+
+
 def summarise(folder, manifest, points, log=print) -> list[dict]:
-    """One row per finished run of a sweep: variant (axis, label), N, seed and :func:`observe`'s values.
-    Each run's values are cached in ``<run>.study.json`` (so a resumed study reads finished runs once)."""
+    """One row per finished run of a sweep: variant (axis, label), N, seed and :func:`observe`'s values;
+    a run that ended in an inelastic collapse gives a row with ``collapse`` = 1 and no observables. Each
+    run's values are cached in ``<run>.study.json`` (so a resumed study reads finished runs once)."""
     folder = Path(folder)
     rows, missing = [], 0
     sizes = sorted({r["params"]["particles.n"] for r in manifest["runs"]})
     for r in manifest["runs"]:
         path = folder / r["file"]
-        if run_status(path) != "finished":
+        status = run_status(path)
+        v = points[r["point"] // len(sizes)]
+        if status == "failed" and "InelasticCollapseError" in _error(path):
+            rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"],
+                         "n": r["params"]["particles.n"], "collapse": 1.0})
+            continue
+        if status != "finished":
             missing += 1
             continue
         cache = path.with_suffix(".study.json")
@@ -120,8 +137,8 @@ def summarise(folder, manifest, points, log=print) -> list[dict]:
         else:
             values = observe(path)
             cache.write_text(json.dumps(values))
-        v = points[r["point"] // len(sizes)]
-        rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"], **values})
+        rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"], "collapse": 0.0,
+                     **values})
     if missing:
         log(f"[study] {missing} runs of {folder} are not finished and are left out")
     return rows
@@ -290,12 +307,15 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
             w.writerow([e["axis"], e["label"]] + [v[0] for v in vals] + [v[1] for v in vals])
     figures = []
     for key, n, label, unit, cid in OBSERVABLES:
-        if not np.isfinite(_stats(rows, points[0].axis, points[0].label, key, n)[0]):
+        if key == "collapse" or not np.isfinite(_stats(rows, points[0].axis, points[0].label, key, n)[0]):
             continue
         name = f"tornado_{key}_{n}.png"
         tornado(rows, points, key, n, label, unit, cid, folder / name)
         figures.append((name, label))
+    from .report import git_commit, source_digest
+
     summary = {"table": table, "observables": [list(o) for o in OBSERVABLES], "figures": figures, "wall": wall,
+               "source_digest": source_digest(), "commit": git_commit(),
                "rms_500": rms_500, "runs": len(rows),
                "closest": {k: {**v, "variants": [[p.axis, p.label] for p in v["variants"]]}
                            for k, v in closest.items()},
@@ -307,10 +327,12 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
     return summary
 
 
-def _fmt(v) -> str:
+def _fmt(v, key="") -> str:
     mean, std, count = v
     if not count:
         return "—"
+    if key == "collapse":
+        return f"{round(mean * count)}/{count}"
     return f"{mean:.3g} ± {std:.2g}"
 
 
@@ -321,7 +343,7 @@ def _effects(summary) -> list[str]:
     lines = []
     for key, n, label, unit, cid in summary["observables"]:
         b = base[f"{key}@{n}"][0]
-        if not (b and np.isfinite(b)):
+        if key == "collapse" or not (b and np.isfinite(b)):
             continue
         moves = {}
         for e in table[1:]:
@@ -344,10 +366,12 @@ def section(summary, prefix="study/") -> str:
     head = "| axis | setting | " + " | ".join(o[2] for o in obs) + " |"
     lines = [head, "|" + "---|" * (len(obs) + 2)]
     for e in summary["table"]:
-        lines.append(f"| {e['axis']} | {e['label']} | " + " | ".join(_fmt(e[f'{k}@{n}']) for k, n, *_ in obs) + " |")
-    parts = ["Seed means ± standard deviations over the seeds of each setting (" + str(summary["runs"])
-             + f" runs in {summary['wall'] / 60:.0f} min wall). Sustained contacts appear as soon as the engine "
-             "counts them (— until then).", "", "\n".join(lines), "", "#### Which choice moves what", "",
+        lines.append(f"| {e['axis']} | {e['label']} | " + " | ".join(_fmt(e[f'{k}@{n}'], k) for k, n, *_ in obs) + " |")
+    parts = [f"`granframe reproduce --study` at git commit `{summary['commit']}` (digest of the core, physics and "
+             f"engine sources `{summary['source_digest']}`): {summary['runs']} runs in {summary['wall'] / 60:.0f} min "
+             "wall. Every setting changes one open choice of scenario 1 and is run for N = 500, 1000 and 1600; seed "
+             "means ± standard deviations over the seeds of each setting. Sustained contacts appear as soon as the "
+             "engine counts them (— until then).", "", "\n".join(lines), "", "#### Which choice moves what", "",
              *_effects(summary), ""]
     for name, data in summary["closest"].items():
         chosen = "; ".join(f"{a}: {lab}" for a, lab in data["variants"]) or "the scenario itself"
