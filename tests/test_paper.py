@@ -12,6 +12,7 @@ import pytest
 import granframe as gf
 from granframe.config import load_config
 from granframe.initial import expected_field_max
+from granframe.workflow import build_state
 from granframe.paper import appendix as A
 from granframe.paper import claims as C
 from granframe.paper import measures as M
@@ -43,26 +44,31 @@ def test_override_changes_only_the_named_entries():
     assert cfg.substrate == load_config(base).substrate
 
 
-def test_scaled_start_is_the_same_configuration_at_another_energy():
-    """Elastic frictionless thermalisation is scale-free: scaling by λ keeps positions and multiplies the
-    energy by λ²; in exact arithmetic it is what thermalising at λ times the speed gives (checked after one
-    collision per sphere, before round-off differences are amplified by the chaotic dynamics)."""
-    data = override(load_scenario("walls_friction"), n=30, collisions_per_particle=1)
-    _, unit, _ = runs._thermalise(data)
-    scaled = runs._scaled(unit, 0.4)
-    np.testing.assert_array_equal(scaled.positions, unit.positions)
-    assert scaled.kinetic_energy() == pytest.approx(0.16 * unit.kinetic_energy(), rel=1e-12)
-    direct = gf.paper_initial_state(n=30, seed=1, collisions_per_particle=1, rms_speed=0.4)
-    np.testing.assert_allclose(scaled.positions, direct.positions, atol=1e-10)
-    np.testing.assert_allclose(scaled.velocities, direct.velocities, atol=1e-10)
-    np.testing.assert_allclose(scaled.spins, direct.spins, atol=1e-7)
-    again = runs._scaled(runs._thermalise(data)[1], 0.4)  # same seed, same start
-    np.testing.assert_array_equal(again.table, scaled.table)
-    calibrated = runs.start_state(unit, data)  # the scenario's calibration: longest field arrow 0.99 m/s
+def test_thermalised_start_is_the_start_of_the_config():
+    """The reproduction's start of a scenario is the start granframe builds from the config (same seed, same
+    trajectory), and calibrating it sets the longest field arrow the scenario asks for."""
+    data = override(load_scenario("walls_friction"), n=30, collisions_per_particle=20)
+    _, state, _ = runs._thermalise(data)
+    start = runs.start_state(state, data)
+    built = build_state(load_config(data))
+    np.testing.assert_array_equal(start.table, built.table)
     init = load_config(data).particles.initial
     assert init.calibration == "field_max"
-    assert expected_field_max(calibrated.positions, calibrated.velocities, (0.25, 0.25),
+    assert expected_field_max(start.positions, start.velocities, (0.25, 0.25),
                               init.field_cells) == pytest.approx(init.max_speed, rel=1e-12)
+    again = runs.start_state(runs._thermalise(data)[1], data)  # same seed, same start
+    np.testing.assert_array_equal(again.table, start.table)
+
+
+def test_thermalisation_is_scale_free():
+    """Elastic frictionless dynamics is scale-free: thermalising at λ times the speed gives, up to round-off,
+    the same configuration with λ times the velocities (checked after one collision per sphere, before
+    round-off differences are amplified by the chaotic dynamics)."""
+    slow = gf.paper_initial_state(n=30, seed=1, collisions_per_particle=1, rms_speed=1.0)
+    fast = gf.paper_initial_state(n=30, seed=1, collisions_per_particle=1, rms_speed=0.4)
+    np.testing.assert_allclose(fast.positions, slow.positions, atol=1e-10)
+    np.testing.assert_allclose(fast.velocities, 0.4 * slow.velocities, atol=1e-10)
+    np.testing.assert_allclose(fast.spins, 0.4 * slow.spins, atol=1e-7)
 
 
 @pytest.fixture(scope="module")

@@ -327,7 +327,8 @@ def rest_time(n):
         mean, std = _seed_stats(_rest(ctx, "walls_friction", n))
         sizes = sorted({500, ctx.plan.big})
         means = [np.mean(_rest(ctx, "walls_friction", k)) for k in sizes]
-        text = (f"N = {n}: {mean:.3g} ± {std:.2g} s; " + ", ".join(f"N = {k}: {m:.3g} s" for k, m in zip(sizes, means))
+        text = (f"N = {n}: {mean:.3g} ± {std:.2g} s; " + ", ".join(f"N = {k}: {m:.3g} s" for k, m in zip(sizes, means)
+                                                                  if k != n)
                 + _rest_text(ctx, n)
                 + collapse_note(select(ctx.results, "walls_friction", n, only_completed=False)))
         return Measured(mean, std, text, bool(means[-1] < means[0]))

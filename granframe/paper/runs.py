@@ -1,8 +1,8 @@
 """What the reproduction runs, and running it: the plan, the thermalised starts, one run per task.
 
-Each start (size, seed, box) is thermalised once at an rms speed of 1 m/s, scaled to the speed of
-its config and calibrated as the config says (elastic frictionless dynamics is scale-free); every
-task then runs one scenario config from its start, recording the observables of
+Each start (size, seed, box) is thermalised once and calibrated as each config says (scenarios
+that differ only in the calibrated speed share the thermalisation); every task then runs one
+scenario config from its start, recording the observables of
 :class:`granframe.analysis.Recorder` at exact sampling times. Tasks run in a pool of processes.
 Times in s, energies in J.
 """
@@ -18,7 +18,6 @@ import numpy as np
 
 from ..analysis import Recorder, sampling_times
 from ..config import load_config, with_overrides
-from ..core import layout as L
 from ..core.errors import InelasticCollapseError
 from ..initial import calibrate_speed, paper_initial_state
 from ..simulation import Simulation
@@ -54,42 +53,35 @@ QUICK = Plan(seeds=(1, 2), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=
 
 
 def _initial_key(data) -> tuple:
-    """Everything the thermalised start depends on except the speed scale (elastic dynamics scale)."""
+    """Everything the thermalised start depends on (its calibration is applied afterwards)."""
     cfg = load_config(data)
     p = cfg.particles
     return (p.n, cfg.seed, cfg.boundary.periodic, tuple(cfg.boundary.size), p.diameter, p.particle_mass,
-            p.initial.collisions_per_particle)
+            p.initial.rms_speed, p.initial.collisions_per_particle)
 
 
 def _thermalise(data):
-    """The paper's thermalised start for config ``data`` at rms speed 1 m/s (scaled later), and the CPU time."""
+    """The paper's thermalised start of config ``data`` before its calibration, and the CPU time: the same
+    start as ``granframe run`` builds from that config (same seed, same trajectory)."""
     t0 = time.process_time()
     cfg = load_config(data)
     p = cfg.particles
     if p.initial.kind != "paper":
         raise ValueError(f"particles.initial.kind = {p.initial.kind!r} is not supported here: use 'paper'")
     state = paper_initial_state(n=p.n, seed=cfg.seed, size=tuple(cfg.boundary.size), diameter=p.diameter,
-                                rms_speed=1.0, collisions_per_particle=p.initial.collisions_per_particle,
+                                rms_speed=p.initial.rms_speed,
+                                collisions_per_particle=p.initial.collisions_per_particle,
                                 periodic=cfg.boundary.periodic, mass=p.particle_mass)
     return _initial_key(data), state, time.process_time() - t0
 
 
-def _scaled(state, rms_speed):
-    """Elastic frictionless thermalisation is scale-free: thermalising at λ times the speed gives, in
-    exact arithmetic, the same configuration with velocities and spins multiplied by λ. So each start is
-    thermalised once at 1 m/s and scaled to the rms speed of the config (one start serves every energy)."""
-    out = state.copy()
-    out.table[:, L.VX : L.WY + 1] *= rms_speed
-    return out
-
-
-def start_state(unit, data):
-    """The start of config ``data`` from its start thermalised at 1 m/s: scaled to the config's rms speed,
-    then calibrated as the config says (:func:`granframe.initial.calibrate_speed`)."""
+def start_state(thermalised, data):
+    """The start of config ``data`` from its thermalised start: calibrated as the config says
+    (:func:`granframe.initial.calibrate_speed`). Scenarios that differ only in the calibrated speed share
+    one thermalisation."""
     cfg = load_config(data)
     init = cfg.particles.initial
-    return calibrate_speed(_scaled(unit, init.rms_speed), cfg.boundary.size, init.calibration, init.max_speed,
-                           init.field_cells)
+    return calibrate_speed(thermalised, cfg.boundary.size, init.calibration, init.max_speed, init.field_cells)
 
 
 # ----------------------------------------------------------------------------- one run
