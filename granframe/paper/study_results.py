@@ -253,34 +253,27 @@ def _plt():
 
 
 def tornado(rows, points, key, n, label, unit, cid, path) -> None:
-    """One row per axis: the seed means of its variants (dots, labelled) and their span (bar) around the
-    scenario's value (solid line, band ± 1 σ over seeds); the paper's value dashed."""
+    """One bar per setting from the scenario's value (black line, grey band ± 1 σ over seeds) to the
+    setting's seed mean (error bar ± 1 σ), sorted by the size of the change; the paper's value dashed."""
     plt = _plt()
     base, spread, _ = _stats(rows, "paper scenario", points[0].label, key, n)
-    axes = {}
-    for p in points[1:]:
-        axes.setdefault(p.axis, []).append(p)
-    spans = []
-    for axis, vs in axes.items():
-        vals = [(_stats(rows, v.axis, v.label, key, n)[0], v.label) for v in vs]
-        vals = [(m, lab) for m, lab in vals if np.isfinite(m)]
-        if vals:
-            spans.append((max(abs(m - base) for m, _ in vals), axis, vals))
-    spans.sort()
-    fig, ax = plt.subplots(figsize=(8.5, 0.45 * len(spans) + 1.6))
-    for y, (_, axis, vals) in enumerate(spans):
-        lo, hi = min(min(m for m, _ in vals), base), max(max(m for m, _ in vals), base)
-        ax.barh(y, hi - lo, left=lo, height=0.5, color="tab:blue", alpha=0.3)
-        for m, lab in vals:
-            ax.plot(m, y, "o", color="tab:blue", ms=4)
-            ax.annotate(lab, (m, y), xytext=(0, 6), textcoords="offset points", fontsize=6, ha="center")
+    bars = []
+    for v in points[1:]:
+        mean, std, count = _stats(rows, v.axis, v.label, key, n)
+        if count:
+            bars.append((abs(mean - base), f"{v.axis}: {v.label}", mean, std))
+    bars.sort()
+    fig, ax = plt.subplots(figsize=(8.5, 0.28 * len(bars) + 1.6))
+    for y, (_, name, mean, std) in enumerate(bars):
+        ax.barh(y, mean - base, left=base, height=0.6, color="tab:blue" if mean >= base else "tab:orange")
+        ax.errorbar(mean, y, xerr=std, color="k", lw=0.8, capsize=2)
     ax.axvline(base, color="k", lw=1)
     if np.isfinite(spread):
         ax.axvspan(base - spread, base + spread, color="0.85", zorder=0)
     if cid:
         ax.axvline(CLAIMS[cid].paper, color="tab:red", ls="--", lw=1, label=f"paper {CLAIMS[cid].paper:g} {unit}")
         ax.legend(fontsize=7, loc="lower right")
-    ax.set_yticks(range(len(spans)), [s[1] for s in spans], fontsize=8)
+    ax.set_yticks(range(len(bars)), [b[1] for b in bars], fontsize=7)
     ax.set_xlabel(f"{label} ({unit})" if unit else label)
     ax.set_title(f"{label}: scenario {base:.3g} ± {spread:.2g} (grey: ± 1 σ over seeds)", fontsize=9)
     fig.savefig(path, dpi=110, bbox_inches="tight")
