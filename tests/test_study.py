@@ -63,6 +63,7 @@ def test_observables_of_a_run_file(tmp_path):
            "run": {"until_rest": True}, "output": {"every": 0.02, "observables_every": 0.001}}
     path = run(cfg, tmp_path / "r.h5", quiet=True)
     got = SR.observe(path)
+    assert set(got) == SR.OBSERVED
     assert got["n"] == 60 and got["t_rest"] > 0 and 0 < got["final_d"] < 1.5
     assert 0 < got["slip_peak"] < got["t_rest"]
     assert len(got["rate_curve"]) == SR.RATE_GRID.size - 1 and max(got["rate_curve"]) > 0

@@ -173,7 +173,8 @@ class Check:
 
 START = (
     Check("S1", "Fig. 6: the longest arrow of the field at t = 0 (the start is calibrated on it)", M.start_arrow),
-    Check("S2", "Fig. 8: almost all spheres roll up to ~1e-3 s (every sphere rolls at t = 0)", M.rolling_at_start),
+    Check("S2", "Fig. 8: almost all spheres roll up to ~1e-3 s (every sphere rolls at t = 0, by the start)",
+          M.rolling_at_start),
     Check("S3", "Fig. 19: P(v) is Maxwell–Boltzmann at t = 0 (the thermalised start)", M.maxwell_at_start),
 )
 

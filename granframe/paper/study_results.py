@@ -43,6 +43,9 @@ OBSERVABLES = (
     ("sustained_energy", 500, "energy of sustained contacts / E0", "", None),
     ("collapse", 1600, "inelastic collapses (of the seeds), N = 1600", "", None),
 )
+#: what :func:`observe` returns (a cached summary without one of these is recomputed)
+OBSERVED = {"n", "t_rest", "final_d", "e0", "rms0", "slip_peak", "rate_curve", "events", "window_end", "arrow_1",
+            "arrow_2", "wall_pair", "sustained", "sustained_energy"}
 #: targets of the joint search: every observable with a paper value, and the pair the issue asks about
 TARGETS = {"all": [o for o in OBSERVABLES if o[4]],
            "t_rest and Fig. 6": [o for o in OBSERVABLES if o[4] in ("C10a", "C10b", "C14a", "C14b")]}
@@ -132,9 +135,8 @@ def summarise(folder, manifest, points, log=print) -> list[dict]:
             missing += 1
             continue
         cache = path.with_suffix(".study.json")
-        if cache.exists() and cache.stat().st_mtime >= path.stat().st_mtime:
-            values = json.loads(cache.read_text())
-        else:
+        values = json.loads(cache.read_text()) if cache.exists() else {}
+        if not (OBSERVED <= set(values) and cache.stat().st_mtime >= path.stat().st_mtime):
             values = observe(path)
             cache.write_text(json.dumps(values))
         rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"], "collapse": 0.0,
