@@ -1,125 +1,254 @@
-"""Engine benchmark: events/s, pair collisions/s and cost per event.
+"""Engine benchmark: what the event loop costs, per system and size; writes docs/performance.md.
 
-Cases: elastic hard disks without substrate in a periodic box at area fraction 0.16 and 0.3 for
-N = 10^3 … 10^6, and the paper's 500-sphere friction run from the thermalised start to rest.
-Each timing is the median of ``--repeats`` consecutive measurement windows of one run, after a
-warm-up that melts the initial lattice. Usage::
+Systems:
 
-    python benchmarks/engine.py                 # full table (N up to 10^6; several minutes)
-    python benchmarks/engine.py --max-n 10000   # quicker
-    python benchmarks/engine.py --markdown docs/performance-table.md   # also write the table
+* **elastic disks** — hard disks without substrate, area fraction 0.3, periodic square box,
+  square-lattice start melted for 20 N events; then ``--repeats`` windows of max(2·10⁵, 2 N)
+  events, each timed on the wall clock and in process CPU time (medians are quoted);
+* **paper friction** — the paper's physics (velocity-dependent restitution, rolling and kinetic
+  friction, walls α = 0.9, β = −0.85) at the paper's area fraction (0.157: 500 spheres of
+  d = 5 mm in 0.25 m × 0.25 m; the box grows with N), from a thermalised start (N ≤ 10⁴) to rest;
+* **start-up** — a cold compile of the paper's composition (empty caches, a fresh process) and a
+  cached process start (import, build, first events), as medians of fresh processes.
 
-Timings use the process CPU time (``time.process_time``), which is less disturbed than wall time
-by other work on a shared machine; the friction run reports wall time as well.
+Per row it prints events/s, pair collisions/s, ns/event, events per pair collision, the fractions
+of cell crossings and stale predictions, wall and CPU time. The Markdown page names the commit,
+the machine, numba's version and the targets (issue 8), and says which are met::
+
+    python benchmarks/engine.py                                  # everything (~15 min on 2 cores)
+    python benchmarks/engine.py --sizes 1024 4096 --friction 500 --no-startup   # a quick look
+    python benchmarks/engine.py --markdown docs/performance.md   # regenerate the page
+
+The machine is noisy when shared: run it alone, and read wall and CPU time together.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import platform
+import resource
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
-import numpy as np
+import numba
 
 import granframe as gf
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAPER_PHI = 500 * math.pi * 0.0025**2 / 0.25**2  #: the paper's area fraction, 0.157
 
-def hard_disks(n, phi, seed=1, radius=0.5e-3):
-    """N elastic disks on a square lattice in a periodic box at area fraction phi."""
+#: (system, N) -> pair collisions/s (elastic disks) or events/s (friction) wanted by issue 8
+TARGETS = {("elastic disks", 1024): 1.7e6, ("elastic disks", 4096): 1.7e6, ("elastic disks", 65536): 8e5,
+           ("elastic disks", 1_000_000): 3.2e5, ("paper friction", 500): 1.5e6, ("paper friction", 10_000): 1.5e6}
+
+
+def elastic_disks(n, phi=0.3, seed=1, radius=0.5e-3):
+    """N elastic hard disks on a square lattice in a periodic box at area fraction phi."""
     side = math.sqrt(n * math.pi * radius**2 / phi)
     state = gf.lattice_state(n, size=(side, side), radius=radius, rms_speed=1.0, seed=seed)
     return gf.Simulation(state, gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)))
 
 
-def measure(sim, events, repeats):
-    """Median events/s and pair collisions/s over ``repeats`` windows of ``events`` events."""
-    rates, prates = [], []
-    for _ in range(repeats):
-        c0 = sim.event_counts
-        t0 = time.process_time()
-        sim.run(max_events=events)
-        dt = time.process_time() - t0
-        c1 = sim.event_counts
-        total = sum(c1.values()) - sum(c0.values())
-        rates.append(total / dt)
-        prates.append((c1["pair"] - c0["pair"]) / dt)
-    return statistics.median(rates), statistics.median(prates)
+def paper_friction(n, seed=1):
+    """The paper's physics for N spheres at the paper's area fraction, thermalised start."""
+    side = math.sqrt(n * math.pi * 0.0025**2 / PAPER_PHI)
+    start = gf.paper_initial_state(n=n, seed=seed, size=(side, side))
+    return gf.Simulation(start, gf.VelocityDependentRestitution(), gf.RollingKineticFriction(),
+                         gf.Walls((side, side), alpha=0.9, beta=-0.85))
 
 
-def disks_table(max_n, repeats):
-    rows = []
-    for phi in (0.16, 0.3):
-        for n in (1_000, 4_096, 10_000, 100_000, 1_000_000):
-            if n > max_n:
-                continue
-            t0 = time.perf_counter()
-            sim = hard_disks(n, phi)
-            build = time.perf_counter() - t0
-            sim.run(max_events=20 * n)  # melt the lattice
-            window = max(200_000, 2 * n)
-            ev, pc = measure(sim, window, repeats)
-            rows.append((phi, n, ev, pc, 1e9 / ev, build))
-            print(f"phi={phi:4.2f} N={n:>8d}  events/s={ev:10.3e}  collisions/s={pc:10.3e}  "
-                  f"ns/event={1e9 / ev:7.1f}  build={build:6.2f} s", flush=True)
-    return rows
+def timed(sim, **run):
+    """(counts, wall s, cpu s) of one sim.run(**run)."""
+    c0 = sim.event_counts
+    w0, p0 = time.perf_counter(), time.process_time()
+    sim.run(**run)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - p0
+    c1 = sim.event_counts
+    return {k: c1[k] - c0[k] for k in c1}, wall, cpu
 
 
-def friction_run(repeats, n=500):
+def row(system, n, counts, wall, cpu, extra=""):
+    events = sum(counts.values())
+    return {"system": system, "n": n, "events": events, "pairs": counts["pair"], "wall": wall, "cpu": cpu,
+            "events/s": events / wall, "pairs/s": counts["pair"] / wall, "ns/event": 1e9 * wall / events,
+            "events/pair": events / max(counts["pair"], 1), "crossings": counts["cell"] / events,
+            "stale": counts["stale"] / events, "extra": extra}
+
+
+def median_row(rows):
+    out = dict(rows[0])
+    for key in ("wall", "cpu", "events/s", "pairs/s", "ns/event", "events/pair", "crossings", "stale"):
+        out[key] = statistics.median(r[key] for r in rows)
+    out["runs"] = len(rows)
+    return out
+
+
+def print_row(r):
+    print(f"{r['system']:15s} N={r['n']:>8d}  events/s={r['events/s']:9.3e}  pairs/s={r['pairs/s']:9.3e}  "
+          f"ns/event={r['ns/event']:6.0f}  ev/pair={r['events/pair']:5.2f}  crossings={r['crossings']:.2f}  "
+          f"stale={r['stale']:.3f}  wall={r['wall']:.3f} s  cpu={r['cpu']:.3f} s  {r['extra']}", flush=True)
+
+
+def bench_disks(n, repeats):
+    sim = elastic_disks(n)
+    sim.run(max_events=20 * n)  # melt the lattice
+    window = max(200_000, 2 * n)
+    r = median_row([row("elastic disks", n, *timed(sim, max_events=window)) for _ in range(repeats)])
+    print_row(r)
+    return r
+
+
+def bench_friction(n, repeats):
     rows = []
     for seed in range(1, repeats + 1):
-        start = gf.paper_initial_state(n=n, seed=seed)
-        sim = gf.Simulation(start, gf.VelocityDependentRestitution(), gf.RollingKineticFriction(),
-                            gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
-        t0 = time.process_time()
-        sim.run(until_rest=True)
-        dt = time.process_time() - t0
-        c = sim.event_counts
-        total = sum(c.values())
-        rows.append((total / dt, c["pair"] / dt, dt, sim.time, total))
-    ev = statistics.median(r[0] for r in rows)
-    pc = statistics.median(r[1] for r in rows)
-    wall = statistics.median(r[2] for r in rows)
-    t_rest = statistics.median(r[3] for r in rows)
-    print(f"paper friction run N={n}: events/s={ev:10.3e}  collisions/s={pc:10.3e}  ns/event={1e9 / ev:7.1f}  "
-          f"cpu={wall:.3f} s  t_rest={t_rest:.3f} s  events={statistics.median(r[4] for r in rows):.0f} "
-          f"(median of {len(rows)} seeds)")
-    return ev, pc, wall, t_rest
+        w0 = time.perf_counter()
+        sim = paper_friction(n, seed)
+        start = time.perf_counter() - w0
+        counts, wall, cpu = timed(sim, until_rest=True)
+        rows.append(row("paper friction", n, counts, wall, cpu,
+                        extra=f"start {start:.2f} s, t_rest {sim.time:.2f} s"))
+        rows[-1]["start"] = start
+        rows[-1]["t_rest"] = sim.time
+    r = median_row(rows)
+    r["start"] = statistics.median(x["start"] for x in rows)
+    r["t_rest"] = statistics.median(x["t_rest"] for x in rows)
+    r["extra"] = f"start {r['start']:.2f} s, run to rest at t = {r['t_rest']:.2f} s (median of {len(rows)} seeds)"
+    print_row(r)
+    return r
 
 
-def markdown(rows, friction, path, first_call):
-    ev, pc, wall, t_rest = friction
-    base = {phi: ns for phi, n, _, _, ns, _ in rows if n == 1000}
+STARTUP = """
+import time
+t0 = time.perf_counter()
+import granframe as gf
+t1 = time.perf_counter()
+st = gf.lattice_state(50, seed=1)
+sim = gf.Simulation(st, gf.VelocityDependentRestitution(), gf.RollingKineticFriction(),
+                    gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
+sim.run(max_events=100)
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def bench_startup(repeats):
+    """(cold compile s, cached process start s, import s): medians of fresh processes."""
+    def once(env):
+        w = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", STARTUP], env=env, capture_output=True, text=True, check=True)
+        imp, build = map(float, out.stdout.split())
+        return time.perf_counter() - w, imp, build
+
+    colds, warms = [], []
+    for _ in range(max(1, repeats // 2)):
+        with tempfile.TemporaryDirectory() as tmp:
+            env = dict(os.environ, GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"), NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
+            colds.append(once(env))
+            warms += [once(env) for _ in range(repeats)]
+    cold = statistics.median(c[0] for c in colds)
+    warm = statistics.median(w[0] for w in warms)
+    imp = statistics.median(w[1] for w in warms)
+    print(f"start-up: cold process (compile) {cold:.1f} s, cached process {warm:.2f} s (import {imp:.2f} s)", flush=True)
+    return cold, warm, imp
+
+
+def machine() -> str:
+    model = platform.processor() or "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next(line.split(":", 1)[1].strip() for line in fh if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numba {numba.__version__}"
+
+
+def commit() -> str:
+    try:
+        out = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "granframe", "benchmarks"],
+                               capture_output=True, text=True).stdout.strip()
+        return out.stdout.strip() + (" (with uncommitted changes)" if dirty else "")
+    except OSError:
+        return "unknown"
+
+
+def markdown(rows, startup, load, path, args):
+    fmt = "| {system} | {n} | {events/s:.3g} | {pairs/s:.3g} | {ns/event:.0f} | {events/pair:.2f} | {crossings:.2f} " \
+          "| {stale:.3f} | {wall:.2f} | {cpu:.2f} |"
     lines = [
-        "| system | N | events/s | pair collisions/s | ns/event | cost vs N = 10³ |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "# Performance of the engine",
+        "",
+        f"Generated by `python benchmarks/engine.py {' '.join(sys.argv[1:])}` at commit `{commit()}` on "
+        f"{time.strftime('%Y-%m-%d', time.gmtime())}: {machine()}. Load average before the run: {load}. "
+        "Do not edit by hand: rerun the script.",
+        "",
+        "Elastic disks: hard disks without substrate at area fraction 0.3 in a periodic box, square-lattice start "
+        "melted for 20 N events, medians of the measurement windows. Paper friction: the paper's physics at its "
+        f"area fraction {PAPER_PHI:.3f} (the box grows with N), thermalised start (about 1000 elastic collisions per "
+        "sphere, not timed in the rates), run to rest; medians over seeds. *Events* include cell crossings and "
+        "discarded (stale) predictions; *pair collisions* count only those. Rates use wall-clock time.",
+        "",
+        "| system | N | events/s | pair collisions/s | ns/event | events/collision | crossings | stale | wall s "
+        "| CPU s |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    for phi, n, e, p, ns, _ in rows:
-        ratio = f"{ns / base[phi]:.2f}" if phi in base else "–"
-        lines.append(f"| elastic disks, periodic, φ = {phi} | {n} | {e:.3g} | {p:.3g} | {ns:.0f} | {ratio} |")
-    lines.append(f"| paper: 500 spheres, friction, walls, thermalised start to rest (t = {t_rest:.2f} s) | 500 | "
-                 f"{ev:.3g} | {pc:.3g} | {1e9 / ev:.0f} | – |")
-    lines.append("")
-    lines.append(f"First call in a process (compile or cache load): {first_call:.2f} s. "
-                 "Medians over the measurement windows (CPU time).")
+    lines += [fmt.format(**r) for r in rows]
+    if any(r["system"] == "paper friction" for r in rows):
+        lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
+                                                          if r["system"] == "paper friction") + "."]
+    if startup:
+        cold, warm, imp = startup
+        lines += ["", f"Start-up (fresh processes, the paper's composition): cold compile with empty caches "
+                      f"{cold:.1f} s; a later process that loads everything from the cache {warm:.2f} s in all, of "
+                      f"which `import granframe` is {imp:.2f} s."]
+    lines += ["", "## Against the targets (issue 8)", "",
+              "| target | measured | met? |", "| --- | --- | --- |"]
+    for (system, n), want in TARGETS.items():
+        got = next((r for r in rows if r["system"] == system and r["n"] == n), None)
+        key = "pairs/s" if system == "elastic disks" else "events/s"
+        what = "pair collisions/s" if system == "elastic disks" else "events/s"
+        if got is None:
+            lines.append(f"| {system}, N = {n}: ≥ {want:.2g} {what} | not measured in this run | – |")
+        else:
+            ratio = got[key] / want
+            verdict = "yes" if ratio >= 1 else f"no: {100 * (1 - ratio):.0f} % short"
+            lines.append(f"| {system}, N = {n}: ≥ {want:.2g} {what} | {got[key]:.3g} | {verdict} |")
+    if startup:
+        lines.append(f"| cold compile ≤ 10 s per composition | {startup[0]:.1f} s | "
+                     f"{'yes' if startup[0] <= 10 else 'no'} |")
+        lines.append(f"| cached process start ≤ 0.5 s | {startup[1]:.2f} s | {'yes' if startup[1] <= 0.5 else 'no'} |")
+    extra = os.path.join(ROOT, "docs", "performance-notes.md")
+    if os.path.exists(extra):
+        lines += ["", open(extra).read().strip()]
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
+    print(f"wrote {path}")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--max-n", type=int, default=1_000_000)
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--markdown", help="also write the table as Markdown to this file")
+    ap.add_argument("--sizes", type=int, nargs="*", default=[1024, 4096, 65536, 1_000_000],
+                    help="N of the elastic-disk runs")
+    ap.add_argument("--friction", type=int, nargs="*", default=[500, 10_000], help="N of the paper friction runs")
+    ap.add_argument("--repeats", type=int, default=5, help="windows (disks) or seeds (friction) per size")
+    ap.add_argument("--no-startup", action="store_true", help="skip the start-up measurement")
+    ap.add_argument("--markdown", help="write the page (e.g. docs/performance.md)")
     args = ap.parse_args()
-    t0 = time.perf_counter()
-    hard_disks(64, 0.3).run(max_events=10)  # compile / load the cached loop
-    first = time.perf_counter() - t0
-    print(f"first call (compile or cache load): {first:.2f} s")
-    rows = disks_table(args.max_n, args.repeats)
-    friction = friction_run(args.repeats)
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"{machine()}; commit {commit()}; load {load}")
+    elastic_disks(64).run(max_events=10)  # compile or load the loops before timing
+    paper_friction(20).run(max_events=10)
+    rows = [bench_disks(n, args.repeats) for n in args.sizes]
+    rows += [bench_friction(n, args.repeats) for n in args.friction]
+    startup = None if args.no_startup else bench_startup(args.repeats)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak memory of this process: {peak:.0f} MB")
     if args.markdown:
-        markdown(rows, friction, args.markdown, first)
+        markdown(rows, startup, load, args.markdown, args)
 
 
 if __name__ == "__main__":

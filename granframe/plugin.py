@@ -34,7 +34,6 @@ from .core.layout import (
     REST,
     ROLL,
     SLIP,
-    TEND,
     TLOC,
     VX,
     VY,
@@ -75,7 +74,7 @@ __all__ = [
     # validators for fields
     "in_range", "non_negative", "one_of", "positive", "to_float", "to_optional_float",
     # the particle table (columns of P), motion phases and ledger channels
-    "APPROACH_FLOOR", "AX", "AY", "BX", "BY", "BZ", "INERTIA", "MASS", "NCOL", "RADIUS", "TEND", "TLOC", "VX", "VY",
+    "APPROACH_FLOOR", "AX", "AY", "BX", "BY", "BZ", "INERTIA", "MASS", "NCOL", "RADIUS", "TLOC", "VX", "VY",
     "WX", "WY", "WZ", "X", "Y", "REST", "ROLL", "SLIP", "LEDGER_KINETIC", "LEDGER_OTHER", "LEDGER_PAIR",
     "LEDGER_ROLLING", "LEDGER_WALL",
     # kernels to build on: contact velocities, the Appendix impulse, sustained contacts, restitution laws

@@ -36,12 +36,16 @@ if NRT_FREE and _NUMBA not in TESTED_NUMBA:
                   stacklevel=2)
 
 
-def kernel(func=None, **options):
+def kernel(func=None, *, inline: bool = False, **options):
     """``numba.njit(cache=True, ...)`` without reference counting; use it as ``@kernel`` or ``@kernel(...)``.
 
-    ``options`` are passed to ``numba.njit`` (e.g. ``inline="always"``, ``cache=False``).
+    ``inline=True`` asks LLVM to inline the function into every caller (numba's ``forceinline``):
+    for the small helpers of the event loop, compiled and cached once and still free to call.
+    Other ``options`` are passed to ``numba.njit`` (e.g. ``cache=False``).
     """
     options.setdefault("cache", True)
+    if inline:
+        options["forceinline"] = True
     if NRT_FREE:
         options["_nrt"] = False
     decorate = numba.njit(**options)

@@ -1,24 +1,28 @@
 """Memory layout of the particle table used by every compiled kernel.
 
 All per-particle floating-point data live in one C-contiguous ``float64`` array ``P`` of shape
-``(N, NCOL)``, one row per sphere, so that a sphere's whole state sits in two cache lines.
-Kernels index it with the column constants below (numba folds them to literals).
+``(N, NCOL)``, one row per sphere: 16 columns, 128 bytes, two cache lines (the compiled scheduler
+aligns rows to them). The first line holds what every prediction of a contact reads (position,
+velocity, acceleration, local time, radius); the second what only collisions and segment changes
+need (spins, angular accelerations, mass, moment of inertia). Kernels index the table with the
+column constants below (numba folds them to literals).
 
 Units are SI: m, m/s, rad/s, s, m/s², rad/s², kg, kg m².
 """
 
+# first cache line: read by every contact prediction
 X, Y = 0, 1  #: centre position at the sphere's local time, m
 VX, VY = 2, 3  #: centre velocity, m/s
-WX, WY = 4, 5  #: horizontal (in-plane) angular velocity, rad/s
-WZ = 6  #: vertical angular velocity, rad/s (always 0 in the paper's projected model)
-TLOC = 7  #: local time at which the row is valid, s
-AX, AY = 8, 9  #: constant linear acceleration of the current motion segment, m/s²
-BX, BY, BZ = 10, 11, 12  #: constant angular acceleration of the current segment, rad/s²
-TEND = 13  #: absolute time at which the current motion segment ends, s (inf if never)
-RADIUS = 14  #: radius a, m
-MASS = 15  #: mass m, kg
-INERTIA = 16  #: moment of inertia I about a diameter, kg m²
-NCOL = 17
+AX, AY = 4, 5  #: constant linear acceleration of the current motion segment, m/s²
+TLOC = 6  #: local time at which the row is valid, s
+RADIUS = 7  #: radius a, m
+# second cache line
+WX, WY = 8, 9  #: horizontal (in-plane) angular velocity, rad/s
+WZ = 10  #: vertical angular velocity, rad/s (always 0 in the paper's projected model)
+BX, BY, BZ = 11, 12, 13  #: constant angular acceleration of the current segment, rad/s²
+MASS = 14  #: mass m, kg
+INERTIA = 15  #: moment of inertia I about a diameter, kg m²
+NCOL = 16
 
 #: Approach speeds (m/s) below this, or below 1e-12 of the speeds involved, count as no approach
 #: when deciding whether touching objects collide: motion at round-off level must not produce

@@ -11,13 +11,14 @@ the box and trajectories stay exact.
 import math
 
 from granframe.core.kernel import kernel
-from granframe.core.layout import AX, AY, TEND, TLOC, VX, VY, X, Y
+from granframe.core.layout import AX, AY, TLOC, VX, VY, X, Y
 from granframe.core.roots import first_contact
 from granframe.engine.tables import (
     CELL,
     CELL_WX,
     CELL_WY,
     CROSSING_TIME,
+    END_TIME,
     LX,
     LY,
     NCX,
@@ -77,7 +78,7 @@ def rebuild(cell_head, cell_links, tags, n):
         insert(cell_head, cell_links, tags, i, tags[i, CELL])
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def neighbour(cx, cy, ncx, ncy, periodic):
     """Index of cell (cx, cy), wrapped in a periodic box; −1 outside a walled box."""
     if periodic:
@@ -94,7 +95,7 @@ def neighbour(cx, cy, ncx, ncy, periodic):
     return cy * ncx + cx
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi):
     """Earliest s in [lo, hi] at which x + v s + ha s² leaves the cell [c w, (c+1) w) of ``nc`` cells.
 
@@ -130,7 +131,7 @@ def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi):
     return best, d
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t):
     """Next time ≥ t (s) at which sphere i leaves its cell, and through which side (0 +x, 1 −x, 2 +y, 3 −y)."""
     ncx = settings_int[NCX]
@@ -138,7 +139,7 @@ def predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t):
     c = tags[i, CELL]
     t0 = P[i, TLOC]
     lo = t - t0
-    hi = P[i, TEND] - t0
+    hi = pred_t[i, END_TIME] - t0
     sx, dx = _axis_exit(P[i, X], P[i, VX], 0.5 * P[i, AX], c % ncx, ncx, settings[CELL_WX], periodic, lo, hi)
     sy, dy = _axis_exit(P[i, Y], P[i, VY], 0.5 * P[i, AY], c // ncx, settings_int[NCY], settings[CELL_WY], periodic,
                         lo, hi)
@@ -153,7 +154,7 @@ def predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t):
         pred_i[i, SIDE] = 2 if dy > 0 else 3
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, i):
     """Move sphere i into the cell beyond its crossing side; returns (cx, cy, dx, dy) of the new cell and step.
 

@@ -38,6 +38,32 @@ def kernel_map(collision, substrate, boundary) -> dict:
     }
 
 
+def aligned_copy(array: np.ndarray, align: int = 64) -> np.ndarray:
+    """A C-contiguous copy of ``array`` whose data start on an ``align``-byte boundary (a cache line)."""
+    buf = np.empty(array.nbytes + align, dtype=np.uint8)
+    offset = (-buf.ctypes.data) % align
+    out = buf[offset:offset + array.nbytes].view(array.dtype).reshape(array.shape)
+    out[...] = array
+    return out
+
+
+def morton_order(cells: np.ndarray, ncx: int) -> np.ndarray:
+    """Permutation that sorts spheres by the Morton (Z-order) index of their cells (cx, cy).
+
+    Along a Z curve, cells that are close in the plane are mostly close in memory too, so the
+    rows a prediction reads (its 3 × 3 cells) share cache lines and pages.
+    """
+    def spread(v):  # the bits of v (< 2**21) moved to the even bit positions
+        v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+        for shift, mask in ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
+                            (2, 0x3333333333333333), (1, 0x5555555555555555)):
+            v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+        return v
+
+    cx, cy = cells % ncx, cells // ncx
+    return np.argsort(spread(cx) | (spread(cy) << np.uint64(1)), kind="stable")
+
+
 def parameter_arrays(collision, substrate, boundary) -> tuple[np.ndarray, ...]:
     """The kernels' parameter arrays (collision, wall rule, substrate, boundary), float64."""
     rules = (collision, wall_rule_of(collision, boundary), substrate, boundary)
@@ -47,8 +73,10 @@ def parameter_arrays(collision, substrate, boundary) -> tuple[np.ndarray, ...]:
 class CompiledScheduler(Scheduler):
     """Event-driven scheduler compiled with numba.
 
-    ``resort_every`` — reorder the particle rows by cell every this many events (default: every
-    ``20 N`` events when N ≥ 20 000, else never), so that neighbours stay close in memory.
+    ``resort_every`` — reorder the particle rows along a Z curve of the cells every this many
+    events (default ``20 N``; 0 never), so that neighbours stay close in memory. Rows are re-sorted
+    at whole multiples of it in the run's event count, so how a run is split into calls (observers,
+    ``run(until=…)`` in steps) does not change where, and the trajectory stays the same.
     ``chunk_events`` — events per call into compiled code (Python regains control in between).
     ``cell_factor`` — minimum cell width in diameters (≥ 1).
     """
@@ -78,13 +106,13 @@ class CompiledScheduler(Scheduler):
         periodic = sim.boundary.periodic
         self.settings_int[[T.COLLAPSE_COUNT, T.NCX, T.NCY, T.PERIODIC, T.IMAGES_X, T.IMAGES_Y]] = (
             collapse_count, ncx, ncy, int(periodic), int(periodic and ncx == 3), int(periodic and ncy == 3))
-        self.P = np.ascontiguousarray(table.copy())
+        self.P = aligned_copy(table)
         self.P[:, L.TLOC] = sim.time
         self.tags = np.zeros((n, T.NTAGS), dtype=np.int64)
         self.tlast = np.full(n, -np.inf)
         self.cell_head = np.full(ncx * ncy, -1, dtype=np.int64)
         self.cell_links = np.full((n, 2), -1, dtype=np.int64)
-        self.pred_t = np.full((n, 2), np.inf)
+        self.pred_t = np.full((n, T.NPRED_T), np.inf)
         self.pred_i = np.zeros((n, 4), dtype=np.int64)
         for name, array in queue.allocate(n).items():
             setattr(self, name, array)
@@ -94,7 +122,6 @@ class CompiledScheduler(Scheduler):
         self.ids = np.arange(n)
         self.result = np.array([sim.time])
         self.result_int = np.full(T.NRESULT_INT, -1, dtype=np.int64)
-        self._since_resort = 0
         self.mod.prepare(self.P, self.tags, self.cell_head, self.cell_links, self.pred_t, self.pred_i, self.key,
                          self.block_min, self.block_arg, self.tree_key, self.tree_block, self.ledger, self.nphase,
                          self.settings, self.settings_int, self.sub_params, self.bnd_params, sim.time)
@@ -105,16 +132,19 @@ class CompiledScheduler(Scheduler):
         self.settings[T.STOP_ENERGY] = stop_energy
         self.settings[T.TOTAL_ENERGY] = sim.total_energy
         self.settings_int[T.STOP_AT_REST] = int(stop_at_rest)
-        self.settings_int[T.EVENT_BUDGET] = min(int(max_events), self.chunk_events)
+        done = int(self.event_counts.sum())
+        every = self.resort_every if self.resort_every is not None else 20 * self.n
+        budget = min(int(max_events), self.chunk_events)
+        if every:
+            budget = min(budget, every - done % every)  # stop at the next resort point
+        self.settings_int[T.EVENT_BUDGET] = budget
         self.result[T.TIME] = sim.time
         self.mod.run(self.P, self.tags, self.tlast, self.cell_head, self.cell_links, self.pred_t, self.pred_i,
                      self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.ledger,
                      self.event_counts, self.nphase, self.settings, self.settings_int, self.coll_params,
                      self.wall_params, self.sub_params, self.bnd_params, self.result, self.result_int)
         events = int(self.result_int[T.EVENTS])
-        self._since_resort += events
-        every = self.resort_every if self.resort_every is not None else (20 * self.n if self.n >= 20_000 else 0)
-        if every and self._since_resort >= every:
+        if every and events and (done + events) % every == 0:
             self.resort()
         return int(self.result_int[T.STATUS]), float(self.result[T.TIME]), events
 
@@ -139,18 +169,17 @@ class CompiledScheduler(Scheduler):
         return tuple(int(self.ids[k]) for k in self.result_int[[T.COLLAPSE_I, T.COLLAPSE_J]] if k >= 0)
 
     def resort(self) -> None:
-        """Reorder rows by cell (trajectories and predictions are untouched, only relabelled)."""
-        perm = np.argsort(self.tags[:, T.CELL], kind="stable")
+        """Reorder rows along a Z curve of the cells (trajectories and predictions only relabelled)."""
+        perm = morton_order(self.tags[:, T.CELL], int(self.settings_int[T.NCX]))
         inv = np.empty_like(perm)
         inv[perm] = np.arange(self.n)
         for name in ROW_ARRAYS:
-            setattr(self, name, np.ascontiguousarray(getattr(self, name)[perm]))
+            setattr(self, name, aligned_copy(getattr(self, name)[perm]))
         pair = self.pred_i[:, T.KIND] == T.PAIR
         self.pred_i[pair, T.PARTNER] = inv[self.pred_i[pair, T.PARTNER]]
         self.cell_links = np.full((self.n, 2), -1, dtype=np.int64)
         cells.rebuild(self.cell_head, self.cell_links, self.tags, self.n)
         queue.build(self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.pred_t)
-        self._since_resort = 0
 
     # ------------------------------------------------------------------ observation
     def snapshot(self, t):
@@ -170,5 +199,5 @@ class CompiledScheduler(Scheduler):
         if missing:
             raise ValueError(f"not a compiled-scheduler state: missing arrays {', '.join(missing)}")
         for name in STATE_ARRAYS:
-            setattr(self, name, np.ascontiguousarray(arrays[name]).copy())
+            setattr(self, name, aligned_copy(np.ascontiguousarray(arrays[name])))
         self.n = self.P.shape[0]

@@ -39,7 +39,6 @@ from granframe.core.layout import (
     NLEDGER,
     RADIUS,
     REST,
-    TEND,
     TLOC,
     VX,
     VY,
@@ -61,6 +60,7 @@ from granframe.engine.tables import (
     COLLAPSE_J,
     COUNT,
     CROSSING_TIME,
+    END_TIME,
     EVENT_BUDGET,
     EVENT_TIME,
     EVENTS,
@@ -101,7 +101,7 @@ OVERLAP_BUDGET = 1e-10
 
 
 @kernel
-def begin_segment(P, tags, ledger, nphase, sub_params, i, t):
+def begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t):
     """Ask the substrate for the new motion segment of sphere i starting at time t (s)."""
     e0 = kinetic_energy(P, i)
     phase, chan, duration = substrate_begin(P, i, sub_params)
@@ -109,15 +109,15 @@ def begin_segment(P, tags, ledger, nphase, sub_params, i, t):
     nphase[phase] += 1
     tags[i, PHASE] = phase
     tags[i, CHAN] = chan
-    P[i, TEND] = t + duration
+    pred_t[i, END_TIME] = t + duration
     ledger[chan] += e0 - kinetic_energy(P, i)
 
 
 # ----------------------------------------------------------------------------- prediction
 
 
-@kernel(inline="always")
-def pair_time(P, bnd_params, i, j, t, shift_x, shift_y):
+@kernel(inline=True)
+def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
     """Earliest approach-contact time ≥ t of spheres i and j on their current segments, or inf.
 
     The displacement is the boundary's minimum image plus ``(shift_x, shift_y)`` (m): a whole
@@ -129,9 +129,6 @@ def pair_time(P, bnd_params, i, j, t, shift_x, shift_y):
     spheres that move together (sustained contacts) must not collide endlessly over the last bits
     of their velocities.
     """
-    hi = min(P[i, TEND], P[j, TEND]) - t
-    if not (hi > 0.0):
-        return INF  # a segment ends now: its end event comes first and re-predicts the sphere
     si = t - P[i, TLOC]
     sj = t - P[j, TLOC]
     axi = P[i, AX]
@@ -165,10 +162,14 @@ def pair_time(P, bnd_params, i, j, t, shift_x, shift_y):
         day = 0.0
         da2 = 0.0
     c0 = dx * dx + dy * dy - sig * sig
+    if da2 == 0.0 and b >= 0.0:
+        return INF  # constant relative velocity and receding: never (the ends of the segments need no look)
+    # the segment ends are read only now: most pairs are rejected from the first cache line of their rows
+    hi = min(pred_t[i, END_TIME], pred_t[j, END_TIME]) - t
+    if not (hi > 0.0):
+        return INF  # a segment ends now: its end event comes first and re-predicts the sphere
     if da2 == 0.0:
-        # constant relative velocity: the classic hard-sphere quadratic
-        if b >= 0.0:
-            return INF
+        # constant relative velocity, approaching: the classic hard-sphere quadratic
         if c0 <= 0.0:
             return t  # touching (or overlapping by round-off) and approaching: collide now
         a = dvx * dvx + dvy * dvy
@@ -194,8 +195,8 @@ def pair_time(P, bnd_params, i, j, t, shift_x, shift_y):
     return t + first_contact(c0, 2.0 * b, c2, c3, c4, 0.0, hi)
 
 
-@kernel(inline="always")
-def scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bnd_params, i, c, t, best):
+@kernel(inline=True)
+def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, c, t, best):
     """Look for the earliest pair event of i with the spheres of cell c; returns the best time (s).
 
     On a periodic axis of only 3 cells, two images of a sphere lie in neighbouring cells, so the
@@ -207,12 +208,12 @@ def scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bn
     while j >= 0:
         if j != i:
             if kx == 0 and ky == 0:
-                tij = pair_time(P, bnd_params, i, j, t, 0.0, 0.0)
+                tij = pair_time(P, pred_t, bnd_params, i, j, t, 0.0, 0.0)
             else:
                 tij = INF
                 for ox in range(-kx, kx + 1):
                     for oy in range(-ky, ky + 1):
-                        tk = pair_time(P, bnd_params, i, j, t, ox * settings[LX], oy * settings[LY])
+                        tk = pair_time(P, pred_t, bnd_params, i, j, t, ox * settings[LX], oy * settings[LY])
                         if tk < tij:
                             tij = tk
             if tij < best:
@@ -227,7 +228,7 @@ def scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bn
 @kernel
 def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t):
     """Full prediction for sphere i at time t: segment end, walls, pairs in the 3×3 cells, crossing."""
-    best = P[i, TEND]
+    best = pred_t[i, END_TIME]
     pred_i[i, KIND] = SEGMENT_END
     if tags[i, PHASE] == REST and best == INF:
         pred_i[i, KIND] = NOTHING
@@ -246,8 +247,8 @@ def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_i
         for oy in range(-1, 2):
             cn = cells.neighbour(cx + ox, cy + oy, ncx, ncy, periodic)
             if cn >= 0:
-                best = scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bnd_params, i, cn, t,
-                                 best)
+                best = scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i,
+                                 cn, t, best)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
@@ -272,8 +273,8 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
         else:
             cn = cells.neighbour(cx + k, cy + dy, ncx, ncy, periodic)
         if cn >= 0:
-            best = scan_cell(P, tags, cell_head, cell_links, pred_i, settings, settings_int, bnd_params, i, cn, t,
-                                 best)
+            best = scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i,
+                                 cn, t, best)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
@@ -298,7 +299,7 @@ def prepare(P, tags, cell_head, cell_links, pred_t, pred_i, key, block_min, bloc
         cx = min(max(int(P[i, X] / settings[CELL_WX]), 0), ncx - 1)
         cy = min(max(int(P[i, Y] / settings[CELL_WY]), 0), ncy - 1)
         cells.insert(cell_head, cell_links, tags, i, cy * ncx + cx)
-        begin_segment(P, tags, ledger, nphase, sub_params, i, t)
+        begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
     for i in range(n):
         predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
     queue.build(key, block_min, block_arg, tree_key, tree_block, pred_t)
@@ -373,8 +374,8 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
             ci = collided(tags, tlast, settings, settings_int, i, t)
             cj = collided(tags, tlast, settings, settings_int, j, t)
-            begin_segment(P, tags, ledger, nphase, sub_params, i, t)
-            begin_segment(P, tags, ledger, nphase, sub_params, j, t)
+            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
+            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
             predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
             predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, j, t)
             queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
@@ -395,7 +396,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             wallrule_wall(P, i, nx, ny, t, tlast, wall_params)
             ledger[LEDGER_WALL] += e0 - kinetic_energy(P, i)
             ci = collided(tags, tlast, settings, settings_int, i, t)
-            begin_segment(P, tags, ledger, nphase, sub_params, i, t)
+            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
             predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
             queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
             if ci:
@@ -410,7 +411,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             substrate_end(P, i, tags[i, PHASE], sub_params)
             ledger[chan] += e0 - kinetic_energy(P, i)
             tags[i, COUNT] += 1
-            begin_segment(P, tags, ledger, nphase, sub_params, i, t)
+            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
             result_int[LAST_KIND] = EV_STOP if tags[i, PHASE] == REST else EV_SLIP_END
             result_int[LAST_I] = i
             result_int[LAST_J] = -1

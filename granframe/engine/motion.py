@@ -11,7 +11,7 @@ from granframe.core.layout import AX, AY, BX, BY, BZ, INERTIA, LEDGER_OTHER, MAS
 from granframe.engine.tables import CHAN
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def kinetic_energy(P, i):
     """Translational + rotational kinetic energy of sphere i, J."""
     v2 = P[i, VX] * P[i, VX] + P[i, VY] * P[i, VY]
@@ -19,7 +19,7 @@ def kinetic_energy(P, i):
     return 0.5 * (P[i, MASS] * v2 + P[i, INERTIA] * w2)
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def advance(P, tags, ledger, i, t):
     """Move sphere i along its segment to time t (s), booking the energy lost to its channel."""
     s = t - P[i, TLOC]

@@ -28,6 +28,7 @@ class ReferenceScheduler(Scheduler):
         self.P[:, L.TLOC] = sim.time
         n = self.P.shape[0]
         self.phase = np.zeros(n, dtype=np.int64)
+        self.tend = np.full(n, math.inf)  # absolute end time of each sphere's motion segment, s
         self.chan = np.zeros(n, dtype=np.int64)
         self.tlast = np.full(n, -np.inf)
         self.rapid = np.zeros(n, dtype=np.int64)
@@ -86,7 +87,7 @@ class ReferenceScheduler(Scheduler):
         e0 = self._energy(i)
         phase, chan, duration = self.begin(self.P, i, self.params[2])
         self.phase[i], self.chan[i] = phase, chan
-        self.P[i, L.TEND] = t + duration
+        self.tend[i] = t + duration
         self.ledger[chan] += e0 - self._energy(i)
 
     def _pair_time(self, i, j, t):
@@ -125,7 +126,7 @@ class ReferenceScheduler(Scheduler):
         if np.hypot(*da) <= 1e-12 * (np.hypot(*P[i, L.AX : L.AY + 1]) + np.hypot(*P[j, L.AX : L.AY + 1])):
             da = np.zeros(2)  # and a round-off relative acceleration is none
         c = (dr @ dr - sigma**2, c1, dv @ dv + dr @ da, dv @ da, 0.25 * (da @ da))
-        hi = min(P[i, L.TEND], P[j, L.TEND]) - t
+        hi = min(self.tend[i], self.tend[j]) - t
         if not hi > 0.0:
             return math.inf  # a segment ends now; the sphere is re-predicted after its end event
         if c1 == 0.0 and c[0] <= 0.0 and hi < math.inf and 0.5 * np.hypot(*da) * hi**2 <= 1e-10 * sigma:
@@ -147,9 +148,9 @@ class ReferenceScheduler(Scheduler):
             best, kind, who = math.inf, None, None
             recheck = math.inf
             for i in range(n):
-                if P[i, L.TEND] < best:
-                    best, kind, who = P[i, L.TEND], "end", (i,)
-                tw, wall = self.wall_time(P, i, t, P[i, L.TEND], self.params[3])
+                if self.tend[i] < best:
+                    best, kind, who = self.tend[i], "end", (i,)
+                tw, wall = self.wall_time(P, i, t, self.tend[i], self.params[3])
                 if tw < best:
                     best, kind, who = tw, "wall", (i, wall)
                 for j in range(i + 1, n):
@@ -229,7 +230,7 @@ class ReferenceScheduler(Scheduler):
         return tuple(int(k) for k in self.collapse if k >= 0)
 
     #: the scheduler's complete dynamic state (saved in checkpoints)
-    STATE_ARRAYS = ("P", "phase", "chan", "tlast", "rapid", "ledger", "event_counts", "collapse", "last")
+    STATE_ARRAYS = ("P", "phase", "tend", "chan", "tlast", "rapid", "ledger", "event_counts", "collapse", "last")
 
     def arrays(self) -> dict:
         return {name: getattr(self, name).copy() for name in self.STATE_ARRAYS}

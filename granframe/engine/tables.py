@@ -7,15 +7,18 @@ Per-sphere arrays (one row per sphere, permuted together when rows are re-sorted
   counter (raised whenever the sphere's motion changes, so predictions made against an older
   trajectory can be recognised as stale), rapid-collision count, cell;
 * ``pred_t`` / ``pred_i`` — the sphere's earliest predicted interaction (pair, wall or segment
-  end) and its next cell crossing: times (float64) and what they are (int64).
+  end), its next cell crossing and the end of its motion segment: times (float64), and what
+  they are (int64).
 """
 
 # ``tags`` columns
 PHASE, CHAN, COUNT, RAPID, CELL = range(5)
 NTAGS = 5
 
-# ``pred_t`` columns: time of the earliest interaction, time of the next cell crossing (s)
-EVENT_TIME, CROSSING_TIME = range(2)
+# ``pred_t`` columns: time of the earliest interaction, of the next cell crossing, and the absolute
+# time at which the current motion segment ends (s; inf if never)
+EVENT_TIME, CROSSING_TIME, END_TIME = range(3)
+NPRED_T = 3
 # ``pred_i`` columns: kind of interaction, partner (sphere or wall id), the partner's trajectory
 # counter when predicted, the side through which the sphere leaves its cell (0 +x, 1 −x, 2 +y, 3 −y)
 KIND, PARTNER, PARTNER_COUNT, SIDE = range(4)

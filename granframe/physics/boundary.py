@@ -114,7 +114,7 @@ def box_wall_normal(P, i, wall, params):
     return 0.0, -1.0
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def identity_image(dx, dy, params):
     return dx, dy
 
@@ -186,12 +186,12 @@ class Walls(Rectangle):
 # ----------------------------------------------------------------------------- periodic
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def no_wall_time(P, i, t_from, t_to, params):
     return INF, -1
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def minimum_image(dx, dy, params):
     """The nearest image of a displacement between two spheres of the box (|dx| < 1.5 Lx, |dy| < 1.5 Ly)."""
     lx = params[BOX.lx]

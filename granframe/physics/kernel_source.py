@@ -33,7 +33,6 @@ from ..core.layout import (
     REST,
     ROLL,
     SLIP,
-    TEND,
     TLOC,
     VX,
     VY,
@@ -59,7 +58,7 @@ from .substrate import slip_velocity, snap_to_rolling
 #: the names KernelSource code sees
 __all__ = [
     "math", "np", "kernel", "first_contact",
-    "APPROACH_FLOOR", "AX", "AY", "BX", "BY", "BZ", "INERTIA", "MASS", "NCOL", "RADIUS", "TEND", "TLOC", "VX", "VY",
+    "APPROACH_FLOOR", "AX", "AY", "BX", "BY", "BZ", "INERTIA", "MASS", "NCOL", "RADIUS", "TLOC", "VX", "VY",
     "WX", "WY", "WZ", "X", "Y", "REST", "ROLL", "SLIP", "LEDGER_KINETIC", "LEDGER_OTHER", "LEDGER_PAIR",
     "LEDGER_ROLLING", "LEDGER_WALL",
     "bizon_restitution", "coulomb_capped_beta", "pair_contact_velocity", "pair_impulse", "sustained_contact",
