@@ -95,3 +95,11 @@ def test_a_kernel_that_allocates_is_refused():
         warnings.simplefilter("ignore")
         with pytest.raises(Exception, match="(?i)nrt"):
             allocates(3)
+
+
+def test_cached_kernels_are_stamped_with_the_table_layout():
+    """A kernel's machine code bakes in the column constants it imported: its cache must know them."""
+    from granframe.core.kernel import LAYOUT_STAMP
+    from granframe.physics.impulse import pair_impulse
+
+    assert pair_impulse._cache._cache_file._source_stamp[1] == LAYOUT_STAMP

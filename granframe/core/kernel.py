@@ -18,10 +18,14 @@ reference counting, so a numba upgrade or a new kernel cannot bring it back unno
 
 from __future__ import annotations
 
+import hashlib
 import warnings
 
 import numba
+from numba.core.caching import CompileResultCacheImpl, FunctionCache
 from numba.core.cpu import CPUTargetOptions
+
+from . import layout
 
 #: numba versions (major, minor) on which NRT-free kernels were tested
 TESTED_NUMBA = ((0, 68),)
@@ -36,6 +40,28 @@ if NRT_FREE and _NUMBA not in TESTED_NUMBA:
                   stacklevel=2)
 
 
+#: the particle-table layout a kernel's machine code bakes in (its column constants): part of every
+#: kernel's cache stamp, so a cached kernel compiled against another layout is compiled anew
+LAYOUT_STAMP = hashlib.sha256(repr(sorted((k, v) for k, v in vars(layout).items() if k.isupper())).encode()).hexdigest()
+
+
+class _LayoutStampedImpl(CompileResultCacheImpl):
+    """numba's cache of one function, stamped with its source file *and* the table layout.
+
+    numba invalidates a cached function when its own source file changes, not when a constant it
+    imported from another module does; the layout's constants are such imports in every kernel.
+    """
+
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        source_stamp = self._locator.get_source_stamp
+        self._locator.get_source_stamp = lambda: (source_stamp(), LAYOUT_STAMP)
+
+
+class _LayoutStampedCache(FunctionCache):
+    _impl_class = _LayoutStampedImpl
+
+
 def kernel(func=None, *, inline: bool = False, **options):
     """``numba.njit(cache=True, ...)`` without reference counting; use it as ``@kernel`` or ``@kernel(...)``.
 
@@ -48,7 +74,13 @@ def kernel(func=None, *, inline: bool = False, **options):
         options["forceinline"] = True
     if NRT_FREE:
         options["_nrt"] = False
-    decorate = numba.njit(**options)
+
+    def decorate(f):
+        dispatcher = numba.njit(**options)(f)
+        if options["cache"]:
+            dispatcher._cache = _LayoutStampedCache(dispatcher.py_func)
+        return dispatcher
+
     return decorate if func is None else decorate(func)
 
 
