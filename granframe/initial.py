@@ -202,5 +202,5 @@ def calibrate_speed(state: State, size, calibration: str, max_speed: float | Non
     if not now > 0:
         raise ValueError(f"calibration = {calibration!r}: the start has no motion to scale to max_speed = "
                          f"{max_speed!r} m/s (give rms_speed > 0)")
-    out.table[:, L.VX : L.WZ + 1] *= max_speed / now  # velocities and every spin component
+    out.table[:, [L.VX, L.VY, L.WX, L.WY, L.WZ]] *= max_speed / now  # velocities and every spin component
     return out

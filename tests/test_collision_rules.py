@@ -505,7 +505,7 @@ def test_sustained_wall_contact(pw, ax, ay, vn_after, t_contact):
     P2 = P.copy()
     assert sustained_wall_contact(P2, 0, n[0], n[1], vn_after, t_contact) == expected
     if expected:
-        np.testing.assert_array_equal(P2[0, L.VX:L.WY + 1], 0.0)
+        np.testing.assert_array_equal(P2[0, [L.VX, L.VY, L.WX, L.WY]], 0.0)
         assert energy(P2) <= energy(P)
     else:
         np.testing.assert_array_equal(P2, P)

@@ -97,7 +97,7 @@ def decel_begin(P, i, params):
     ux = P[i, L.VX] - a * P[i, L.WY]
     uy = P[i, L.VY] + a * P[i, L.WX]
     w = a * math.hypot(P[i, L.WX], P[i, L.WY])
-    for c in range(L.AX, L.BZ + 1):
+    for c in (L.AX, L.AY, L.BX, L.BY, L.BZ):  # columns by name: the table's order is not part of the contract
         P[i, c] = 0.0
     if v <= params[1]:
         P[i, L.VX] = 0.0

@@ -177,6 +177,11 @@ class CompiledScheduler(Scheduler):
             setattr(self, name, aligned_copy(getattr(self, name)[perm]))
         pair = self.pred_i[:, T.KIND] == T.PAIR
         self.pred_i[pair, T.PARTNER] = inv[self.pred_i[pair, T.PARTNER]]
+        # the last event and a collapse name rows: relabel them too (a wall index is not a row)
+        rows = [T.LAST_I, T.COLLAPSE_I, T.COLLAPSE_J] + ([T.LAST_J] if self.result_int[T.LAST_KIND] == L.EV_PAIR else [])
+        for k in rows:
+            if self.result_int[k] >= 0:
+                self.result_int[k] = inv[self.result_int[k]]
         self.cell_links = np.full((self.n, 2), -1, dtype=np.int64)
         cells.rebuild(self.cell_head, self.cell_links, self.tags, self.n)
         queue.build(self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.pred_t)

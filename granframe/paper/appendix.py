@@ -349,7 +349,7 @@ def _collision_row(sim, kind, spheres, phase, booked):
         w = P[:, L.RADIUS, None] * P[:, L.WX : L.WY + 1]
         sustained = bool(np.array_equal(P[0, L.VX : L.VY + 1], P[1, L.VX : L.VY + 1]) and np.array_equal(w[0], w[1]))
     else:
-        sustained = not np.any(P[0, L.VX : L.WY + 1])
+        sustained = not np.any(P[0, [L.VX, L.VY, L.WX, L.WY]])
     rolled = bool(np.all(phase[spheres] == L.ROLL))
     phase[spheres] = state.phase[spheres]
     return (sim.time, 0 if kind == "pair" else 1, e_after + lost, e_after, slip, rolled, sustained)

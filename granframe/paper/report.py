@@ -9,10 +9,8 @@ with, so that a test can tell whether a committed report belongs to the sources 
 from __future__ import annotations
 
 import csv
-import hashlib
 import os
 import string
-import subprocess
 from importlib import resources
 from pathlib import Path
 
@@ -21,40 +19,14 @@ import numpy as np
 from .. import __version__
 from ..config import load_config
 from .figures import PAPER_SAYS
+from .provenance import git_commit, source_digest
 from .results import extrapolated_time, select
 from .scenarios import load_scenario
 from .tables import table_notes
 
-#: the packages whose sources decide every simulated number (digested into the report)
-ENGINE_PACKAGES = ("core", "physics", "engine")
 FRICTIONLESS = ("no_friction", "constant_elastic_walls", "constant_inelastic_walls")
 CLAIM_COLUMNS = ["id", "statement", "figure", "paper", "unit", "value", "spread", "tolerance", "verdict", "measured",
                  "criterion"]
-
-
-def source_digest(root: Path | None = None) -> str:
-    """SHA-256 (first 16 hex digits) over the paths and contents of the ``.py`` files of granframe's
-    core, physics and engine packages under ``root`` (default: the imported granframe)."""
-    root = Path(root) if root is not None else Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for pkg in ENGINE_PACKAGES:
-        for path in sorted((root / pkg).rglob("*.py")):
-            h.update(path.relative_to(root).as_posix().encode())
-            h.update(b"\0")
-            h.update(path.read_bytes())
-            h.update(b"\0")
-    return h.hexdigest()[:16]
-
-
-def git_commit() -> str:
-    """The short commit of the checkout granframe is imported from ("none" outside a git checkout)."""
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True, text=True,
-                             timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return "none"
-    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "none"
 
 
 def _template() -> str:

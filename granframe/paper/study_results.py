@@ -21,6 +21,7 @@ from ..analysis import dissipation_rate, velocity_field, wall_distance_stats
 from ..io.h5md import open_run, read_frames, read_observables, run_status
 from ..workflow import config_of_run
 from . import claims as C
+from .provenance import git_commit, source_digest
 from .results import window_end
 from .runs import FIELD_CELLS, FIG6_TIMES
 
@@ -307,7 +308,6 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
         name = f"tornado_{key}_{n}.png"
         tornado(rows, points, key, n, label, unit, cid, folder / name)
         figures.append((name, label))
-    from .report import git_commit, source_digest
 
     summary = {"table": table, "observables": [list(o) for o in OBSERVABLES], "figures": figures, "wall": wall,
                "source_digest": source_digest(), "commit": git_commit(),
