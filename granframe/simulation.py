@@ -12,6 +12,7 @@ from .engine import scheduler as S
 from .core.errors import InelasticCollapseError
 from .core.state import State
 from .engine.scheduler import Scheduler
+from .core.overlaps import first_overlap
 from .physics.base import Boundary, CollisionRule, SubstrateModel
 
 
@@ -21,28 +22,19 @@ OVERLAP_TOLERANCE = 1e-9
 
 def check_overlaps(state: State, boundary: Boundary) -> None:
     """Raise ``ValueError`` naming the first pair of spheres that overlap (beyond round-off)."""
-    from scipy.spatial import cKDTree
-
-    pos = state.positions
-    a = state.radius
-    if state.n < 2:
+    period = boundary.size if boundary.periodic else None
+    pair = first_overlap(state.positions, state.radius, period, OVERLAP_TOLERANCE)
+    if pair is None:
         return
-    box = np.asarray(boundary.size) if boundary.periodic else None
-    tree = cKDTree(pos, boxsize=box)
-    pairs = tree.query_pairs(2.0 * float(a.max()) * (1 - OVERLAP_TOLERANCE), output_type="ndarray")
-    if len(pairs) == 0:
-        return
-    i, j = pairs[:, 0], pairs[:, 1]
-    d = pos[i] - pos[j]
-    if box is not None:
-        d -= box * np.rint(d / box)
-    dist = np.hypot(d[:, 0], d[:, 1])
-    sigma = a[i] + a[j]
-    bad = np.flatnonzero(dist < sigma * (1 - OVERLAP_TOLERANCE))
-    if len(bad):
-        k = bad[0]
-        raise ValueError(f"positions[{i[k]}] and positions[{j[k]}] overlap by {sigma[k] - dist[k]:.3e} m "
-                         f"(allowed: at most {OVERLAP_TOLERANCE:g} of the contact distance {sigma[k]:g} m)")
+    i, j = pair
+    d = state.positions[i] - state.positions[j]
+    if boundary.periodic:
+        box = np.asarray(boundary.size)
+        d -= box * np.floor(d / box + 0.5)
+    dist = float(np.hypot(*d))
+    sigma = float(state.radius[i] + state.radius[j])
+    raise ValueError(f"positions[{i}] and positions[{j}] overlap by {sigma - dist:.3e} m "
+                     f"(allowed: at most {OVERLAP_TOLERANCE:g} of the contact distance {sigma:g} m)")
 
 
 def _is_real(value) -> bool:
