@@ -171,14 +171,15 @@ def _tasks(plan: Plan):
     return out
 
 
-def _warm_up(tasks) -> int:
+def _warm_up(tasks, processes: int) -> int:
     """Compile (or load from the cache) the event loop of every physics combination in this process,
-    so that forked workers inherit it instead of each compiling it again. Returns the count."""
+    so that forked workers inherit it instead of each compiling it again; cold loops compile in
+    ``processes`` workers at once (:func:`granframe.workflow.compile.compile_loops`). Returns the count."""
     from ..initial import lattice_state
     from ..physics.boundary import Periodic, Walls
     from ..physics.collision import ConstantRestitution
     from ..physics.substrate import NoSubstrate
-    from ..simulation import Simulation
+    from ..workflow.compile import compile_loops
 
     combos = {}
     for _, _, data, *_ in tasks:
@@ -187,11 +188,11 @@ def _warm_up(tasks) -> int:
         combos.setdefault(key, cfg)
         box = Periodic(cfg.boundary.size) if cfg.boundary.periodic else Walls(cfg.boundary.size)
         combos.setdefault(("thermalise", cfg.boundary.periodic), (ConstantRestitution(1.0, -1.0), NoSubstrate(), box))
+    compositions = []
     for value in combos.values():
         parts = value if isinstance(value, tuple) else (value.collision, value.substrate, value.boundary)
-        sim = Simulation(lattice_state(9, seed=0), *parts)
-        sim.run(max_events=20)
-    return len(combos)
+        compositions.append((lattice_state(9, seed=0), *parts))
+    return compile_loops(compositions, processes)
 
 
 def _pool(processes):
@@ -208,7 +209,7 @@ def run_all(plan: Plan, processes: int = 2, log=print):
     for _, _, cfg, *_ in tasks:
         starts.setdefault(_initial_key(cfg), cfg)
     order = sorted(starts.values(), key=lambda c: -c["particles"]["n"])
-    count = _warm_up(tasks)
+    count = _warm_up(tasks, processes)
     timings["compile"] = (time.perf_counter() - w0, time.perf_counter() - w0, count)
     log(f"[reproduce] event loops of {count} physics combinations compiled or loaded: {time.perf_counter() - w0:.1f} s")
     w0 = time.perf_counter()
