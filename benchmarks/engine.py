@@ -152,7 +152,8 @@ def bench_startup(repeats):
     cold = statistics.median(c[0] for c in colds)
     warm = statistics.median(w[0] for w in warms)
     imp = statistics.median(w[1] for w in warms)
-    print(f"start-up: cold process (compile) {cold:.1f} s, cached process {warm:.2f} s (import {imp:.2f} s)", flush=True)
+    print(f"start-up: cold process (compile) {cold:.1f} s, cached process {warm:.2f} s (import {imp:.2f} s)",
+          flush=True)
     return cold, warm, imp
 
 

@@ -521,7 +521,8 @@ def test_sustained_contact_conserves_momenta_equal_radii(pn, _):
     np.testing.assert_allclose(momentum(P2), momentum(P), rtol=0, atol=1e-13 * scale_p(P))
     spin_l = (P[:, L.INERTIA, None] * P[:, L.WX:L.WY + 1]).sum(axis=0)
     spin_l2 = (P2[:, L.INERTIA, None] * P2[:, L.WX:L.WY + 1]).sum(axis=0)
-    np.testing.assert_allclose(spin_l2, spin_l, rtol=0, atol=1e-13 * np.abs(P[:, L.INERTIA, None] * P[:, L.WX:L.WY + 1]).sum())
+    scale = np.abs(P[:, L.INERTIA, None] * P[:, L.WX:L.WY + 1]).sum()
+    np.testing.assert_allclose(spin_l2, spin_l, rtol=0, atol=1e-13 * scale)
     assert energy(P2) <= energy(P) * (1 + 1e-13)
     # a rigid doublet: one velocity and one spin
     np.testing.assert_array_equal(P2[0, L.VX:L.VY + 1], P2[1, L.VX:L.VY + 1])

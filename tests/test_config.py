@@ -69,14 +69,18 @@ def test_plugin_rule_wrapping_an_inner_rule():
 
 @pytest.mark.parametrize("data, message", [
     ({"collision": {"type": "constant", "alpha": 1.5}}, "collision.alpha = 1.5 is out of range: allowed 0 ≤ alpha ≤ 1"),
-    ({"collision": {"type": "constant", "alfa": 0.5}}, "collision.alfa is not a parameter of collision type 'constant'"),
+    ({"collision": {"type": "constant", "alfa": 0.5}},
+     "collision.alfa is not a parameter of collision type 'constant'"),
     ({"collision": {"type": "nope"}}, "collision.type = 'nope' is not a registered collision strategy"),
     ({"collision": {"alpha": 0.5}}, "collision.type is missing"),
     # the keys of version 0.1 (rule, model, kind) name the new one
-    ({"collision": {"rule": "constant"}}, "collision.rule is the old name of the strategy key: write type = 'constant'"),
+    ({"collision": {"rule": "constant"}},
+     "collision.rule is the old name of the strategy key: write type = 'constant'"),
     ({"substrate": {"model": "none"}}, "substrate.model is the old name of the strategy key: write type = 'none'"),
-    ({"boundary": {"kind": "walls", "size": [0.1, 0.1]}}, "boundary.kind is the old name of the strategy key: write type"),
-    ({"boundary": {"type": "walls", "size": [0.1, 0.1], "rule": {"rule": "constant"}}}, "boundary.rule.rule is the old name of the strategy"),
+    ({"boundary": {"kind": "walls", "size": [0.1, 0.1]}},
+     "boundary.kind is the old name of the strategy key: write type"),
+    ({"boundary": {"type": "walls", "size": [0.1, 0.1], "rule": {"rule": "constant"}}},
+     "boundary.rule.rule is the old name of the strategy"),
     ({"substrate": {"type": "rolling_kinetic", "mu_k": -0.1}}, "substrate.mu_k = -0.1 is out of range"),
     ({"boundary": {"type": "walls", "size": [0.1, 0.1], "rule": {"type": "constant", "beta": 2}}},
      "boundary.rule.beta = 2.0 is out of range: allowed -1 ≤ beta ≤ 1"),

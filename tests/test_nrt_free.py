@@ -26,7 +26,8 @@ from granframe.engine.codegen import ReferenceCountingWarning
 #: compositions compiled by the test: (name, Python expression of (collision, substrate, boundary, periodic))
 COMPOSITIONS = {
     "paper": "gf.VelocityDependentRestitution(), gf.RollingKineticFriction(), gf.Walls((S, S), alpha=0.9, beta=-0.85)",
-    "periodic_rolling": "gf.ConstantRestitution(0.8, 0.2), gf.RollingFriction(rolling_law='force'), gf.Periodic((S, S))",
+    "periodic_rolling": "gf.ConstantRestitution(0.8, 0.2), gf.RollingFriction(rolling_law='force'), "
+                        "gf.Periodic((S, S))",
 }
 
 _SCRIPT = """

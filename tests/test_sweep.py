@@ -101,4 +101,5 @@ def test_failed_run_is_retried_once_reported_and_others_finish(tmp_path):
     assert log.count("attempt") == 2 and log.count("failed:") == 2
     assert h5md.run_status(out / "p000_s1.h5") == "finished"
     res = CliRunner().invoke(app, ["sweep", str(sweep_file), "--out", str(out), "--quiet"])
-    assert res.exit_code == 1 and res.output.startswith("granframe: run p001_s1 failed: particles.n = 5000, seed 1: ValueError:")
+    assert res.exit_code == 1
+    assert res.output.startswith("granframe: run p001_s1 failed: particles.n = 5000, seed 1: ValueError:")

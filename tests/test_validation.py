@@ -59,7 +59,8 @@ CASES = [
     (lambda: sim(gf.State([[0.5, 0.5], [0.5, 0.9999]])), r"positions\[1\] .*not inside the walls"),
     (lambda: sim(gf.State([[1.0, 0.5]]), gf.Periodic((1.0, 1.0))), r"positions\[0\] .*outside the periodic box"),
     (lambda: sim(gf.State([[-1e-9, 0.5]]), gf.Periodic((1.0, 1.0))), r"positions\[0\] .*outside the periodic box"),
-    (lambda: sim(gf.State([[0.005, 0.5]]), gf.Periodic((0.012, 1.0))), r"Periodic\.size: Lx = 0\.012 m is out of range: .*at least 3 contact distances wide \(0\.015 m"),
+    (lambda: sim(gf.State([[0.005, 0.5]]), gf.Periodic((0.012, 1.0))),
+     r"Periodic\.size: Lx = 0\.012 m is out of range: .*at least 3 contact distances wide \(0\.015 m"),
     # initial states
     (lambda: gf.lattice_state(0), r"n = 0 .*integer n ≥ 1"),
     (lambda: gf.lattice_state(10, rms_speed=-1), r"rms_speed = -1 .*rms_speed ≥ 0"),

@@ -115,7 +115,8 @@ class State:
     def slip_velocities(self) -> np.ndarray:
         """(N, 2) slip velocity of the contact point, u = v − a ω × ẑ, m/s."""
         a = self.radius
-        return np.column_stack((self.table[:, L.VX] - a * self.table[:, L.WY], self.table[:, L.VY] + a * self.table[:, L.WX]))
+        return np.column_stack((self.table[:, L.VX] - a * self.table[:, L.WY],
+                                self.table[:, L.VY] + a * self.table[:, L.WX]))
 
     def translational_energy(self) -> np.ndarray:
         """(N,) ½ m |v|², J."""

@@ -34,7 +34,8 @@ def in_range(lo=-math.inf, hi=math.inf, *, lo_open=False, hi_open=False):
         if bad:
             left = "<" if lo_open else "≤"
             right = "<" if hi_open else "≤"
-            raise ValueError(f"{name} = {value!r} is out of range: allowed {lo:g} {left} {attribute.name} {right} {hi:g}")
+            raise ValueError(f"{name} = {value!r} is out of range: "
+                             f"allowed {lo:g} {left} {attribute.name} {right} {hi:g}")
 
     return check
 
@@ -55,7 +56,8 @@ def one_of(*choices):
     def check(inst, attribute, value):
         if value not in choices:
             raise ValueError(
-                f"{type(inst).__name__}.{attribute.name} = {value!r} is not allowed: choose one of {', '.join(map(repr, choices))}"
+                f"{type(inst).__name__}.{attribute.name} = {value!r} is not allowed: "
+                f"choose one of {', '.join(map(repr, choices))}"
             )
 
     return check

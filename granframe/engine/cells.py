@@ -37,7 +37,8 @@ def grid(size, max_radius, periodic, cell_factor=1.0):
         nc = max(1, int(math.floor(length / (2.0 * max_radius * cell_factor))))
         if periodic and nc < 3:
             raise ValueError(
-                f"periodic box: L{axis} = {length} m must be at least 3 diameters ({6 * max_radius} m) for minimum images"
+                f"periodic box: L{axis} = {length} m must be at least 3 diameters ({6 * max_radius} m) "
+                "for minimum images"
             )
         out.append(nc)
     ncx, ncy = out

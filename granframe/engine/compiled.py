@@ -178,7 +178,9 @@ class CompiledScheduler(Scheduler):
         pair = self.pred_i[:, T.KIND] == T.PAIR
         self.pred_i[pair, T.PARTNER] = inv[self.pred_i[pair, T.PARTNER]]
         # the last event and a collapse name rows: relabel them too (a wall index is not a row)
-        rows = [T.LAST_I, T.COLLAPSE_I, T.COLLAPSE_J] + ([T.LAST_J] if self.result_int[T.LAST_KIND] == L.EV_PAIR else [])
+        rows = [T.LAST_I, T.COLLAPSE_I, T.COLLAPSE_J]
+        if self.result_int[T.LAST_KIND] == L.EV_PAIR:
+            rows.append(T.LAST_J)
         for k in rows:
             if self.result_int[k] >= 0:
                 self.result_int[k] = inv[self.result_int[k]]

@@ -32,7 +32,8 @@ CollisionRule
 SubstrateModel
     ``begin(P, i, params) -> (phase, channel, duration)`` — called whenever the state of row ``i``
     changed (collision, segment end, start of a run). Classify the motion, write the constant
-    accelerations (``P[i, AX]``, ``AY``, ``BX``, ``BY``, ``BZ``) of the new segment and return its phase (``layout.REST`` etc.),
+    accelerations (``P[i, AX]``, ``AY``, ``BX``, ``BY``, ``BZ``) of the new segment and return its
+    phase (``layout.REST`` etc.),
     the ledger channel that the energy lost along it is booked to, and its duration in s (``inf``
     for a segment that never ends). It may snap the row onto an exact phase (e.g. ``a ω = ẑ × v``).
     ``end(P, i, phase, params) -> None`` — the segment of the given phase has just run its course;

@@ -30,7 +30,8 @@ def _size(value):
 def _check_size(inst, attribute, value):
     for name, v in zip(("Lx", "Ly"), value):
         if not (v > 0.0 and math.isfinite(v)):
-            raise ValueError(f"{type(inst).__name__}.size: {name} = {v!r} is out of range: allowed 0 < {name} < inf (m)")
+            raise ValueError(f"{type(inst).__name__}.size: {name} = {v!r} is out of range: "
+                             f"allowed 0 < {name} < inf (m)")
 
 
 def _check_inside_rectangle(positions, radius, size, periodic):
@@ -158,7 +159,8 @@ class Walls(Rectangle):
                            units="1", doc="normal restitution α_w of the wall rule ConstantRestitution(alpha, beta)")
     beta: float = setting(None, converter=to_optional_float, validator=attrs.validators.optional(in_range(-1.0, 1.0)),
                           units="1", doc="tangential restitution β_w of the wall rule ConstantRestitution(alpha, beta)")
-    rule: CollisionRule = setting(None, validator=attrs.validators.optional(attrs.validators.instance_of(CollisionRule)),
+    rule: CollisionRule = setting(None,
+                                  validator=attrs.validators.optional(attrs.validators.instance_of(CollisionRule)),
                                   doc="collision rule at the walls (default ConstantRestitution(alpha, beta))")
     periodic = False
 
@@ -226,8 +228,9 @@ class Periodic(Rectangle):
         sigma = 2.0 * float(np.max(radius))
         for name, side in zip(("Lx", "Ly"), self.size):
             if side < 3.0 * sigma:
-                raise ValueError(f"Periodic.size: {name} = {side!r} m is out of range: a periodic box must be at least 3 "
-                                 f"contact distances wide ({3.0 * sigma!r} m for spheres of diameter {sigma!r} m)")
+                raise ValueError(f"Periodic.size: {name} = {side!r} m is out of range: a periodic box must be "
+                                 f"at least 3 contact distances wide ({3.0 * sigma!r} m for spheres of diameter "
+                                 f"{sigma!r} m)")
 
 
 BOX = Rectangle.index()

@@ -45,7 +45,8 @@ def lookup(kind: str, name: str):
     """The strategy class registered as ``name`` for ``kind``; a clear error lists the choices."""
     eps = _entry_points(kind)
     if name not in eps:
-        raise ValueError(f"{kind} = {name!r} is not a registered {kind} strategy: choose one of {', '.join(sorted(eps))}")
+        raise ValueError(f"{kind} = {name!r} is not a registered {kind} strategy: "
+                         f"choose one of {', '.join(sorted(eps))}")
     return eps[name].load()
 
 

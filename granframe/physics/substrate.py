@@ -234,7 +234,8 @@ class RollingFriction(SubstrateModel):
 
     mu_r: float = parameter(0.0025, units="1", doc=MU_R_DOC, validator=non_negative)
     g: float = parameter(G_STANDARD, units="m/s²", doc="gravitational acceleration", validator=positive)
-    rolling_law: str = setting("deceleration", doc=ROLLING_LAW_DOC, units="—", validator=one_of("deceleration", "force"))
+    rolling_law: str = setting("deceleration", doc=ROLLING_LAW_DOC, units="—",
+                               validator=one_of("deceleration", "force"))
     v_rest: float = parameter(1e-9, units="m/s", doc=V_REST_DOC, validator=non_negative)
     derived = {"rolling_deceleration": 1}
 
@@ -270,7 +271,8 @@ class RollingKineticFriction(SubstrateModel):
     mu_k: float = parameter(0.232, units="1", doc="kinetic (sliding) friction coefficient of the substrate",
                             validator=non_negative)
     g: float = parameter(G_STANDARD, units="m/s²", doc="gravitational acceleration", validator=positive)
-    rolling_law: str = setting("deceleration", doc=ROLLING_LAW_DOC, units="—", validator=one_of("deceleration", "force"))
+    rolling_law: str = setting("deceleration", doc=ROLLING_LAW_DOC, units="—",
+                               validator=one_of("deceleration", "force"))
     v_rest: float = parameter(1e-9, units="m/s", doc=V_REST_DOC, validator=non_negative)
     derived = {"rolling_deceleration": 1, "kinetic_deceleration": 1}
 

@@ -27,7 +27,8 @@ wall's tangent) is below ``graze_angle`` θ_g turns the sphere's whole in-plane 
 θ_g/2 inward, keeping its speed, its rolling or slipping state and its energy. A rolling sphere
 then runs along chords of angle θ_g (it comes back at θ_g/2, below the threshold, and is steered
 again), never farther than (R − a)(1 − cos(θ_g/2)) from the wall (1.5e-6 m for R = 0.125 m,
-θ_g = 0.01), at (R − a) θ_g/|v| between contacts, while the substrate slows it down as usual. ``graze_angle = 0`` disables this (and such runs end in InelasticCollapseError).
+θ_g = 0.01), at (R − a) θ_g/|v| between contacts, while the substrate slows it down as usual.
+``graze_angle = 0`` disables this (and such runs end in InelasticCollapseError).
 """
 
 from __future__ import annotations
@@ -221,7 +222,8 @@ class CircularDish(Boundary):
                            units="1", doc="normal restitution of the wall rule ConstantRestitution(alpha, beta)")
     beta: float = setting(None, converter=to_optional_float, validator=attrs.validators.optional(in_range(-1.0, 1.0)),
                           units="1", doc="tangential restitution of the wall rule (−1 smooth)")
-    rule: CollisionRule = setting(None, validator=attrs.validators.optional(attrs.validators.instance_of(CollisionRule)),
+    rule: CollisionRule = setting(None,
+                                  validator=attrs.validators.optional(attrs.validators.instance_of(CollisionRule)),
                                   doc="collision rule at the wall; default ConstantRestitution(alpha, beta)")
     graze_angle: float = setting(0.01, converter=float, validator=in_range(0.0, 0.5), units="rad",
                                  doc="wall contacts at impact angles below this steer the sphere along the wall, "
