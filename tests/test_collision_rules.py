@@ -19,6 +19,7 @@ components (vertical velocity, vertical spin). Units: m, m/s, rad/s, kg.
 
 import math
 
+import attrs
 import numpy as np
 import pytest
 from hypothesis import assume, given
@@ -27,9 +28,15 @@ from hypothesis import strategies as st
 import granframe as gf
 from granframe.core import layout as L
 from granframe.physics.collision import constant_pair, constant_wall
-from granframe.physics.impulse import pair_impulse, sustained_contact, sustained_wall_contact, wall_impulse
+from granframe.physics.impulse import (
+    pair_impulse,
+    sustained_contact,
+    sustained_wall,
+    sustained_wall_contact,
+    wall_impulse,
+)
 
-from conftest import Q, energy
+from conftest import Q, energy, table
 
 # ----------------------------------------------------------------------------- strategies
 
@@ -509,6 +516,67 @@ def test_sustained_wall_contact(pw, ax, ay, vn_after, t_contact):
         assert energy(P2) <= energy(P)
     else:
         np.testing.assert_array_equal(P2, P)
+
+
+@given(walls(), st.floats(-3, 3), st.floats(-3, 3), st.floats(0.0, 1e-2), st.floats(0.0, 1e-3))
+def test_sustained_wall_slide(pw, ax, ay, vn_after, t_contact):
+    """``slide``: same trigger as stopping; the wall takes v·n and ω·t̂ (t̂ = ẑ × n) and nothing else.
+
+    Closed forms: v' = v − (v·n) n (momentum along the wall kept), ω' = ω − (ω·t̂) t̂ (ω·n and ω_z
+    kept), so the slip velocity u = v − a ω × ẑ has no normal part; energy removed
+    ½ m (v·n)² + ½ I (ω·t̂)² ≥ 0."""
+    P, n = pw
+    P[0, L.AX:L.AY + 1] = ax, ay
+    P[0, L.WZ] = 3.0
+    an = ax * n[0] + ay * n[1]
+    expected = t_contact > 0 and an < 0 and 2 * vn_after < -an * t_contact
+    P2 = P.copy()
+    assert sustained_wall(P2, 0, n[0], n[1], vn_after, t_contact, True) == expected
+    if not expected:
+        np.testing.assert_array_equal(P2, P)
+        return
+    t = np.array([-n[1], n[0]])
+    v, w = P[0, L.VX:L.VY + 1], P[0, L.WX:L.WY + 1]
+    v2, w2 = P2[0, L.VX:L.VY + 1], P2[0, L.WX:L.WY + 1]
+    a, m, inertia = P[0, L.RADIUS], P[0, L.MASS], P[0, L.INERTIA]
+    scale_v = np.abs(v).sum() + a * np.abs(w).sum()
+    np.testing.assert_allclose(v2, (v @ t) * t, rtol=0, atol=1e-15 * scale_v)
+    np.testing.assert_allclose(a * w2, a * (w @ n) * n, rtol=0, atol=1e-15 * scale_v)
+    assert abs(v2 @ n) <= 1e-15 * scale_v
+    u = v2 - a * np.array([w2[1], -w2[0]])
+    assert abs(u @ n) <= 1e-15 * scale_v
+    assert P2[0, L.WZ] == 3.0
+    others = [c for c in range(L.NCOL) if c not in (L.VX, L.VY, L.WX, L.WY)]
+    np.testing.assert_array_equal(P2[0, others], P[0, others])
+    removed = energy(P) - energy(P2)
+    closed = 0.5 * m * (v @ n) ** 2 + 0.5 * inertia * (w @ t) ** 2
+    assert removed >= 0.0
+    assert removed == pytest.approx(closed, rel=1e-9, abs=1e-15 * energy(P))
+
+
+@pytest.mark.parametrize("rule", [gf.ConstantRestitution(0.5, 0.3), gf.VelocityDependentRestitution()])
+@pytest.mark.parametrize("mode", ["stop", "slide"])
+def test_rules_wall_kernel_follow_sustained_wall(rule, mode):
+    """Both rules' wall kernels honour ``sustained_wall``: a slow, pressed impact on the wall x = 0
+    (n = +x̂) stops the sphere or leaves it (v_y, ω_x) and removes v_x, ω_y; a fast one bounces."""
+    rule = attrs.evolve(rule, sustained_wall=mode)
+    assert rule.sustained_wall == mode
+    def collide(vx):
+        P = table([[0.0, 0.0]], [[vx, 0.2]], [[30.0, -50.0]])
+        P[0, L.AX] = -2.0  # pressed into the wall by the substrate
+        rule.kernels()["wall"](P, 0, 1.0, 0.0, 0.0, np.full(1, -np.inf), rule.params())
+        return P[0, [L.VX, L.VY, L.WX, L.WY]]
+    slow = collide(-1e-7)
+    np.testing.assert_array_equal(slow, [0.0, 0.0, 0.0, 0.0] if mode == "stop" else [0.0, 0.2, 30.0, 0.0])
+    fast = collide(-0.1)
+    assert fast[0] > 0.0  # an ordinary bounce either way
+
+
+def test_sustained_wall_setting_is_validated():
+    for rule in (gf.ConstantRestitution, gf.VelocityDependentRestitution):
+        assert rule().sustained_wall == "stop"
+        with pytest.raises(ValueError, match=r"sustained_wall = 'glide' is not allowed: choose one of 'stop', 'slide'"):
+            rule(sustained_wall="glide")
 
 
 @given(pressed_pairs(equal_radii=True), st.booleans())

@@ -302,7 +302,11 @@ class Shadow:
         an = self.A[i] @ n2
         if tc > 0 and an < 0 and 2 * (-alpha * vn) < -an * tc:
             self.collisions["stopped_at_wall"] += 1
-            post = {i: (np.zeros(2), np.zeros(2))}
+            if self.wall_rule.sustained_wall == "slide":  # the wall takes v·n and the spin about t̂ = ẑ × n
+                tt = np.array([-n2[1], n2[0]])
+                post = {i: (v[i] - (v[i] @ n2) * n2, w[i] - (w[i] @ tt) * tt)}
+            else:
+                post = {i: (np.zeros(2), np.zeros(2))}
         else:
             self.collisions["wall"] += 1
             out, J, vc = impulse_3d(body, n, alpha, beta, mu)
@@ -468,13 +472,18 @@ SIZE = (0.05, 0.05)
 
 
 def make_sim(collision, substrate, periodic, n, seed, unequal, scheduler="compiled", rolling=False, size=SIZE):
+    """``periodic``: True (a periodic box), False (walls at which a pressed sphere stops) or "slide" (walls
+    along which a pressed sphere keeps its motion)."""
+    sustained_wall = "slide" if periodic == "slide" else "stop"
+    periodic = periodic is True
     rng = np.random.default_rng(seed)
     radius = rng.uniform(0.6 * A, 1.4 * A, n) if unequal else A
     mass = None
     if unequal:  # unequal masses that do not scale with a³ (a mixture of materials)
         mass = 7850.0 * 4 / 3 * math.pi * radius**3 * rng.uniform(0.5, 2.0, n)
     state = random_state(n, size, rng, radius=radius, mass=mass, speed=0.3, periodic=periodic, rolling=rolling)
-    boundary = gf.Periodic(size) if periodic else gf.Walls(size, alpha=0.9, beta=-0.85)
+    wall_rule = gf.ConstantRestitution(0.9, -0.85, sustained_wall=sustained_wall)
+    boundary = gf.Periodic(size) if periodic else gf.Walls(size, rule=wall_rule)
     return gf.Simulation(state, collision, substrate, boundary, scheduler=scheduler)
 
 
@@ -509,9 +518,11 @@ def test_stepped_run_matches_independent_shadow(combo):
     assert sh.dropped > 0
 
 
-def test_dense_cooling_run_to_rest():
-    """25 unequal spheres in a 4 cm box cooled to rest: squeezes against walls, doublets, same-time events."""
-    sim = make_sim(gf.ConstantRestitution(0.9, -0.85), PAPER, False, n=25, seed=1, unequal=True, size=(0.04, 0.04))
+@pytest.mark.parametrize("walls", [False, "slide"], ids=["stopping_walls", "sliding_walls"])
+def test_dense_cooling_run_to_rest(walls):
+    """25 unequal spheres in a 4 cm box cooled to rest: squeezes against walls (stopping there or sliding along
+    them), doublets, same-time events."""
+    sim = make_sim(gf.ConstantRestitution(0.9, -0.85), PAPER, walls, n=25, seed=1, unequal=True, size=(0.04, 0.04))
     sh = step_and_check(sim, until=20.0, max_steps=30000)
     st = sim.state
     assert np.all(st.velocities == 0.0) and np.all(st.spins == 0.0), "not at rest after 20 s"

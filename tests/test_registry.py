@@ -33,7 +33,8 @@ def test_describe_all_lists_builtins_with_parameters():
     assert const["distribution"] == "granframe"
     assert const["summary"].startswith("Constant normal restitution")
     params = {p["name"]: p for p in const["parameters"]}
-    assert list(params) == ["alpha", "beta", "t_contact"]
+    assert list(params) == ["alpha", "beta", "t_contact", "sustained_wall"]
+    assert params["sustained_wall"]["default"] == "stop" and "'slide'" in params["sustained_wall"]["doc"]
     assert params["alpha"]["default"] == 1.0 and params["beta"]["default"] == -1.0
     assert params["t_contact"]["units"] == "s" and "sustained contacts" in params["t_contact"]["doc"]
     walls = {p["name"]: p for p in entries[("boundary", "walls")]["parameters"]}

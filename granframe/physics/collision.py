@@ -2,7 +2,10 @@
 
 Both map pre- to post-collision velocities and horizontal spins with the projected impulse of
 :mod:`granframe.physics.impulse`; they differ only in how α (normal) and β (tangential
-restitution) are chosen for each collision.
+restitution) are chosen for each collision. Both resolve sustained contacts (``t_contact``) alike:
+a pressed pair moves on as a rigid doublet (:func:`~granframe.physics.impulse.sustained_contact`),
+and a sphere pressed against a wall stops there or, with ``sustained_wall = "slide"``, keeps its
+motion along it (:func:`~granframe.physics.impulse.sustained_wall`).
 """
 
 import math
@@ -13,21 +16,29 @@ from ..core.constants import G_STANDARD
 from ..core.kernel import kernel
 
 from ..core.layout import INERTIA, MASS, RADIUS
-from ..core.validation import in_range, positive
-from .base import CollisionRule, parameter
+from ..core.validation import in_range, one_of, positive
+from .base import CollisionRule, parameter, setting
 from .impulse import (
     coulomb_capped_beta,
     pair_contact_velocity,
     pair_impulse,
     sustained_contact,
-    sustained_wall_contact,
+    sustained_wall,
     wall_contact_velocity,
     wall_impulse,
 )
 
 #: the doc string of every rule's ``t_contact``
 T_CONTACT_DOC = ("sustained contacts: a pressed pair whose next bounce would come sooner than this moves on as a "
-                 "rigid doublet, a pressed sphere stops at a wall (0 disables)")
+                 "rigid doublet, a pressed sphere stops at (or slides along) a wall (0 disables)")
+#: the doc string of every rule's ``sustained_wall``
+SUSTAINED_WALL_DOC = ("a sphere in sustained contact with a wall: 'stop' joins the wall (v = ω = 0); 'slide' keeps "
+                      "its motion along it (the wall takes v·n and the spin ω·(ẑ × n) that rolls it into the wall)")
+
+
+def _sustained_wall_field():
+    return setting("stop", doc=SUSTAINED_WALL_DOC, units="—", validator=one_of("stop", "slide"))
+
 
 @kernel
 def constant_pair(P, i, j, nx, ny, t, tlast, params):
@@ -41,7 +52,7 @@ def constant_pair(P, i, j, nx, ny, t, tlast, params):
 def constant_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
     alpha = params[CONSTANT.alpha]
-    if not sustained_wall_contact(P, i, nx, ny, -alpha * vn, params[CONSTANT.t_contact]):
+    if not sustained_wall(P, i, nx, ny, -alpha * vn, params[CONSTANT.t_contact], params[CONSTANT.wall_slide] != 0.0):
         wall_impulse(P, i, nx, ny, alpha, params[CONSTANT.beta])
 
 
@@ -56,12 +67,20 @@ class ConstantRestitution(CollisionRule):
     moves on as a rigid doublet; a sphere pressed so against a wall stops there (see
     :func:`granframe.physics.impulse.sustained_contact`). 0 disables it, and such contacts then end
     in an :class:`~granframe.core.errors.InelasticCollapseError`.
+    ``sustained_wall`` — what a sustained wall contact does where this rule acts at walls:
+    ``"stop"`` (default) joins the wall (v = ω = 0), ``"slide"`` keeps the motion along it (the wall
+    takes v·n and the spin about ẑ × n; :func:`granframe.physics.impulse.sustained_wall`).
     """
 
     alpha: float = parameter(1.0, units="1", doc="normal restitution α (1 elastic)", validator=in_range(0.0, 1.0))
     beta: float = parameter(-1.0, units="1", doc="tangential restitution β (−1 smooth, +1 perfectly rough)",
                             validator=in_range(-1.0, 1.0))
     t_contact: float = parameter(1e-5, units="s", doc=T_CONTACT_DOC, validator=in_range(0.0, 1.0))
+    sustained_wall: str = _sustained_wall_field()
+    derived = {"wall_slide": 1}
+
+    def derive(self):
+        return {"wall_slide": float(self.sustained_wall == "slide")}
 
     def kernels(self):
         return {"pair": constant_pair, "wall": constant_wall}
@@ -99,7 +118,8 @@ def velocity_dependent_pair(P, i, j, nx, ny, t, tlast, params):
 def velocity_dependent_wall(P, i, nx, ny, t, tlast, params):
     vn, vt, vz = wall_contact_velocity(P, i, nx, ny)
     e = bizon_restitution(abs(vn), params[VELOCITY_DEPENDENT.e0], params[VELOCITY_DEPENDENT.v0])
-    if sustained_wall_contact(P, i, nx, ny, -e * vn, params[VELOCITY_DEPENDENT.t_contact]):
+    if sustained_wall(P, i, nx, ny, -e * vn, params[VELOCITY_DEPENDENT.t_contact],
+                      params[VELOCITY_DEPENDENT.wall_slide] != 0.0):
         return
     k = 1.0 + P[i, MASS] * P[i, RADIUS] ** 2 / P[i, INERTIA]
     b = coulomb_capped_beta(params[VELOCITY_DEPENDENT.beta0], params[VELOCITY_DEPENDENT.mu], e, vn, vt, vz, k)
@@ -121,7 +141,8 @@ class VelocityDependentRestitution(CollisionRule):
     ``v0 = sqrt(g d) = 0.2215 m/s`` for d = 5 mm, as in Bizon et al.; ``mu = 0.1``, a typical
     steel–steel sliding friction coefficient at impact (Bizon et al. used 0.5 with e0 = 0.7,
     β0 = 0.35 for lead/brass spheres, listed here for comparison only). ``t_contact`` (s) as in
-    :class:`ConstantRestitution` (default 1e-5 s, the contact time of steel spheres the paper cites).
+    :class:`ConstantRestitution` (default 1e-5 s, the contact time of steel spheres the paper cites),
+    and so is ``sustained_wall``.
     """
 
     e0: float = parameter(0.9, units="1", doc="normal restitution at impact speeds ≥ v0", validator=in_range(0.0, 1.0))
@@ -132,6 +153,11 @@ class VelocityDependentRestitution(CollisionRule):
     mu: float = parameter(0.1, units="1", doc="sphere–sphere friction coefficient of Walton's cap",
                           validator=in_range(0.0, math.inf, hi_open=True))
     t_contact: float = parameter(1e-5, units="s", doc=T_CONTACT_DOC, validator=in_range(0.0, 1.0))
+    sustained_wall: str = _sustained_wall_field()
+    derived = {"wall_slide": 1}
+
+    def derive(self):
+        return {"wall_slide": float(self.sustained_wall == "slide")}
 
     def kernels(self):
         return {"pair": velocity_dependent_pair, "wall": velocity_dependent_wall}

@@ -171,20 +171,46 @@ def sustained_contact(P, i, j, nx, ny, vn_after, t_contact, t, tlast):
 
 
 @kernel
-def sustained_wall_contact(P, i, nx, ny, vn_after, t_contact):
-    """Stop a sphere pressed against a wall (the wall analogue of :func:`sustained_contact`).
+def sustained_wall(P, i, nx, ny, vn_after, t_contact, slide):
+    """A sphere pressed against a wall stops there (``slide`` False) or slides along it (True); True if so.
 
-    If the substrate acceleration pushes the touching sphere into the wall (A·n < 0) so hard that
-    the next bounce would come after 2 v_n'/|A·n| < ``t_contact``, the sphere joins the immovable
-    wall: v = 0 and ω = 0 (ω_z is left alone). Returns True if it did.
+    The wall analogue of :func:`sustained_contact`. If the substrate acceleration pushes the
+    touching sphere into the wall (A·n < 0) so hard that the next bounce would come after
+    2 v_n'/|A·n| < ``t_contact`` (s), the contact lasts:
+
+    * ``slide`` False — the sphere joins the immovable wall: v = 0 and ω = 0 (ω_z is left alone);
+    * ``slide`` True — a smooth, perfectly inelastic sustained contact: the wall takes the normal
+      velocity v·n and the spin about the wall's tangent t̂ = ẑ × n (the spin with which the sphere
+      rolls into the wall), so that the slip velocity u = v − a ω × ẑ has no normal part either
+      (u·n = v·n − a ω·t̂). The sphere keeps its velocity along the wall (v·t̂, so the momentum
+      along the wall is kept) and its spin ω·n; the substrate then accelerates it along the wall
+      only (kinetic friction along −û, rolling resistance along −v̂), so it slides and rolls along
+      the wall under the substrate law until it stops or meets something. The smooth wall exerts
+      no friction and no torque. Energy removed: ½ m (v·n)² + ½ I (ω·t̂)², never negative.
+
+    Returns True if the contact was sustained.
     """
     if t_contact <= 0.0:
         return False
     an = P[i, AX] * nx + P[i, AY] * ny
     if not _pressed(an, vn_after, t_contact):
         return False
-    P[i, VX] = 0.0
-    P[i, VY] = 0.0
-    P[i, WX] = 0.0
-    P[i, WY] = 0.0
+    if not slide:
+        P[i, VX] = 0.0
+        P[i, VY] = 0.0
+        P[i, WX] = 0.0
+        P[i, WY] = 0.0
+        return True
+    vn = P[i, VX] * nx + P[i, VY] * ny
+    P[i, VX] -= vn * nx
+    P[i, VY] -= vn * ny
+    wt = P[i, WY] * nx - P[i, WX] * ny  # ω·t̂ with t̂ = ẑ × n = (−n_y, n_x)
+    P[i, WX] += wt * ny
+    P[i, WY] -= wt * nx
     return True
+
+
+@kernel
+def sustained_wall_contact(P, i, nx, ny, vn_after, t_contact):
+    """Stop a sphere pressed against a wall: :func:`sustained_wall` with ``slide`` False. True if it did."""
+    return sustained_wall(P, i, nx, ny, vn_after, t_contact, False)
