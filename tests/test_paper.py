@@ -2,9 +2,12 @@
 end to end (figures, tables, claims, report)."""
 
 import csv
+import json
 import math
 import re
+import shutil
 import string
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +22,7 @@ from granframe.paper import measures as M
 from granframe.paper import report as RP
 from granframe.paper import reproduce as R
 from granframe.paper import runs
+from granframe.paper.provenance import MEASUREMENT_SOURCES, SIMULATION_SOURCES, digests, git_commit
 from granframe.paper.scenarios import NAMES, load_scenario, override
 
 @pytest.mark.parametrize("name", NAMES)
@@ -160,5 +164,56 @@ def test_report_template_types_no_number():
     prose = re.sub(r"\{[^{}]*\}", "", text)
     prose = re.sub(r"Fig(ure)?s?\. \d+|Tables? I+|2-D|⟨v²⟩/2|E/E0|E0", "", prose)
     assert not re.search(r"\d", prose), re.findall(r".{20}\d.{20}", prose)
-    assert {"source_digest", "commit", "claims_table", "start_energy"} <= names
+    assert {"simulation_digest", "measurement_digest", "commit", "claims_table", "start_energy"} <= names
 
+
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "reproduction"
+
+
+def _report_provenance(text):
+    """(commit, simulation digest, measurement digest) named by a generated report."""
+    found = re.search(r"at git commit `([^`]+)`; digests of the\s+simulation sources \([^)]*\) `([0-9a-f]+)` and of "
+                      r"the measurement\s+sources \([^)]*\) `([0-9a-f]+)`", text)
+    assert found, "the report does not name its commit and source digests"
+    return found.groups()
+
+
+def test_committed_reproduction_belongs_to_the_sources_of_head():
+    """docs/reproduction was generated from the simulation and measurement sources of this checkout, at a
+    clean commit; its study (if run) from the same simulation sources. Regenerate with
+    ``granframe reproduce --out docs/reproduction`` (and ``--study``) when this fails."""
+    commit, simulation, measurement = _report_provenance((DOCS / "report.md").read_text())
+    now = digests()
+    assert not commit.endswith("-dirty"), f"docs/reproduction was generated from uncommitted sources ({commit})"
+    assert (simulation, measurement) == (now["simulation"], now["measurement"]), (
+        f"docs/reproduction (commit {commit}) was generated from other sources: digests {simulation}/{measurement}, "
+        f"HEAD {now['simulation']}/{now['measurement']}; regenerate it with granframe reproduce --out docs/reproduction")
+    study = DOCS / "study" / "summary.json"
+    if study.exists():
+        summary = json.loads(study.read_text())
+        assert summary["digests"]["simulation"] == now["simulation"], (
+            f"the study in docs/reproduction (commit {summary['commit']}) ran on other simulation sources")
+
+
+def test_digests_see_every_source_change(tmp_path):
+    """A changed, added or renamed file of the simulation or measurement sources changes its digest only."""
+    root = tmp_path / "granframe"
+    for name in SIMULATION_SOURCES + MEASUREMENT_SOURCES:
+        src = Path(gf.__file__).parent / name
+        (shutil.copy2 if src.is_file() else shutil.copytree)(src, root / name)
+    base = digests(root)
+    assert base == digests()
+    engine = root / "engine" / "loop.py"
+    engine.write_text(engine.read_text() + "\n")
+    assert digests(root)["simulation"] != base["simulation"] and digests(root)["measurement"] == base["measurement"]
+    scenario = root / "paper" / "scenarios" / "walls_friction.toml"
+    scenario.rename(scenario.with_name("walls.toml"))
+    assert digests(root)["measurement"] != base["measurement"]
+
+
+def test_report_names_its_sources(quick):
+    out, _ = quick
+    commit, simulation, measurement = _report_provenance((out / "report.md").read_text())
+    assert (simulation, measurement) == (digests()["simulation"], digests()["measurement"])
+    assert commit == git_commit()

@@ -48,10 +48,10 @@ class Tolerance:
 
     def describe(self, paper: float, spread: float, unit: str) -> str:
         if self.factor is not None:
-            return f"× / ÷ {self.factor:g}"
-        parts = [f"{self.relative:.0%}" if self.relative else "", f"{self.absolute:g} {unit}".strip()
-                 if self.absolute else "", f"{self.seeds:g} σ_seeds" if self.seeds and spread > 0 else ""]
-        return f"± {self.width(paper, spread):.3g} {unit} (" + " or ".join(p for p in parts if p) + ")"
+            return f"× / ÷ {self.factor:.3g}"
+        parts = [f"{self.relative:.0%}" if self.relative else "", "absolute" if self.absolute else "",
+                 f"{self.seeds:g} σ_seeds" if self.seeds and spread > 0 else ""]
+        return f"± {self.width(paper, spread):.3g} {unit}".rstrip() + " (" + " or ".join(p for p in parts if p) + ")"
 
 
 @attrs.frozen
@@ -131,8 +131,9 @@ CLAIMS = (
           M.periodic_clustering_appears, "dispersion index and mean cluster size at rest above their start values "
           "for every N"),
     Claim("C11b", "16, 17, S2", "Periodic box: clustering becomes more pronounced with increasing N.",
-          M.periodic_clustering_grows, "the raw dispersion index and the mean cluster size at rest both increase "
-          "monotonically with N", needs=((), (200, 500, 1000, 1600))),
+          M.periodic_clustering_grows, "the weight-average cluster size at rest relative to the homogeneous start of "
+          "the same N (seed mean) increases monotonically with N; the start's own cluster size rises with N, against "
+          "the criterion", needs=((), (200, 500, 1000, 1600))),
     Claim("C12", "18", "Without walls the kinetic energy and the numbers of slipping, rolling and moving spheres "
           "barely change.", M.walls_barely_matter, "max |ΔE/E0| ≤ 0.1 and max |Δn|/N ≤ 0.1 (periodic − walls)",
           needs=((1600,), (1600,))),

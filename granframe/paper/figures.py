@@ -13,11 +13,11 @@ import numpy as np
 
 from ..analysis import seed_statistics, velocity_field
 from ..analysis.speeds import MODELS
-from ..analysis.structure import cluster_sizes, mean_cluster_size
+from ..analysis.structure import cluster_sizes
 from .results import (completed, last, norm_energy, pooled_losses, rates, rest_vs_speed, select, slip_window,
                       speed_distributions, stack, stats)
 from ..config import load_config
-from .measures import CLUSTER_DELTA
+from .measures import CLUSTER_DELTA, periodic_structure
 from .runs import FIELD_CELLS, FIG6_TIMES
 from .scenarios import load_scenario
 
@@ -67,41 +67,48 @@ def _saver(out: Path, figures: dict):
     return save
 
 
+def _size_distribution(sizes, bins):
+    """Fraction of the spheres in clusters of sizes within each of the logarithmic ``bins`` (spheres)."""
+    weights, _ = np.histogram(sizes, bins=bins, weights=sizes)
+    return weights / sizes.sum()
+
+
 def _periodic_clustering(plt, plan, results, save) -> None:
-    """figS2: dispersion index vs t and vs N beside the clusters at contact (freud): the weight-average
-    cluster size vs N and the cluster-size distribution at rest, each against the thermalised start."""
-    fig, axs = plt.subplots(2, 2, figsize=(10, 7.2))
-    ns = sorted(set(plan.periodic_sizes) | {plan.big})
-    per_n = {key: [] for key in ("disp0", "disp1", "size0", "size1")}  # per N: the values of every seed
+    """figS2: the two measures of clustering in the periodic box, each raw (start and rest vs N) and at rest
+    relative to the thermalised start of the same N; the dispersion index vs t; the cluster-size
+    distribution at rest."""
+    fig, axs = plt.subplots(2, 3, figsize=(13, 7.2))
+    structure = periodic_structure(plan, results)
+    ns = list(structure)
+    bins = np.unique(np.round(np.geomspace(1, max(ns) + 1, 14)))
     for n in ns:
         rs = select(results, "periodic_friction", n)
         _band(axs[0, 0], rs, "dispersion", rs[0]["times"] > 0, f"N = {n}")
-        done = completed(rs)
-        per_n["disp0"].append([r["series"]["dispersion"][0] for r in done])
-        per_n["disp1"].append([last(r, "dispersion") for r in done])
-        for key, when in (("size0", 0.0), ("size1", "final")):
-            per_n[key].append([mean_cluster_size(r["snapshots"][when]["positions"], r["snapshots"][when]["radius"],
-                                                 r["size"], True, CLUSTER_DELTA) for r in done])
         sizes = np.concatenate([cluster_sizes(r["snapshots"]["final"]["positions"], r["snapshots"]["final"]["radius"],
-                                              r["size"], True, CLUSTER_DELTA) for r in done])
-        values, counts = np.unique(sizes, return_counts=True)
-        axs[1, 1].loglog(values, values * counts / sizes.sum(), "o-", ms=3, label=f"N = {n}")
-    for ax, key in ((axs[0, 1], "disp"), (axs[1, 0], "size")):
-        for suffix, fmt, colour, label in (("0", "o--", "0.5", "start"), ("1", "s-", "tab:blue", "at rest")):
-            v = per_n[key + suffix]
-            ax.errorbar(ns, [np.mean(x) for x in v], yerr=[np.std(x) for x in v], fmt=fmt, color=colour, label=label)
+                                              r["size"], True, CLUSTER_DELTA) for r in completed(rs)])
+        axs[1, 2].loglog(np.sqrt(bins[1:] * bins[:-1]), _size_distribution(sizes, bins), "o-", ms=3, label=f"N = {n}")
+    measures = ((0, 1, "dispersion index", axs[0, 1], axs[0, 2], ""),
+                (2, 3, "mean cluster size Σs²/Σs", axs[1, 0], axs[1, 1], " (decides C11b)"))
+    for start, rest, name, raw, rel, note in measures:
+        for k, fmt, colour, label in ((start, "o--", "0.5", "start"), (rest, "s-", "tab:blue", "at rest")):
+            v = [structure[n][k] for n in ns]
+            raw.errorbar(ns, [np.mean(x) for x in v], yerr=[np.std(x) for x in v], fmt=fmt, color=colour, label=label)
+        ratio = [structure[n][rest] / structure[n][start] for n in ns]
+        rel.errorbar(ns, [np.mean(x) for x in ratio], yerr=[np.std(x) for x in ratio], fmt="s-", color="tab:red",
+                     label="at rest / start" + note)
+        raw.set(xlabel="N", ylabel=name, yscale="log" if start else "linear")
+        rel.set(xlabel="N", ylabel=f"{name}: at rest / start", yscale="log")
     axs[0, 0].set(xscale="log", xlabel="t (s)", ylabel=f"dispersion index ({FIELD_CELLS} × {FIELD_CELLS} cells)")
-    axs[0, 1].set(xlabel="N", ylabel="dispersion index")
-    axs[1, 0].set(xlabel="N", ylabel=r"mean cluster size $\sum s^2 / \sum s$", yscale="log")
-    axs[1, 1].set(xlabel="cluster size s (spheres)", ylabel="fraction of spheres in clusters of size s")
+    axs[1, 2].set(xlabel="cluster size s (spheres, logarithmic bins)", ylabel="fraction of spheres in clusters of size s")
     for ax in axs.flat:
-        ax.legend(fontsize=7, title="at rest, all seeds" if ax is axs[1, 1] else None, title_fontsize=7)
+        ax.legend(fontsize=7, title="at rest, all seeds" if ax is axs[1, 2] else None, title_fontsize=7)
     fig.tight_layout()
-    save(fig, "figS2_periodic_clustering", "Periodic box with friction: variance-to-mean ratio of the sphere counts "
-         f"in {FIELD_CELLS} × {FIELD_CELLS} cells (1 for a random placement) vs time and vs N, and clusters of "
-         f"spheres within {1 + CLUSTER_DELTA:g} contact distances (freud): weight-average cluster size vs N and the "
-         "cluster-size distribution at rest; start = the thermalised homogeneous state of the same N (mean ± std "
-         "over seeds).")
+    save(fig, "figS2_periodic_clustering", "Periodic box with friction, two measures of clustering. Top: "
+         f"variance-to-mean ratio of the sphere counts in {FIELD_CELLS} × {FIELD_CELLS} cells (1 for a random "
+         "placement) vs time, and vs N at the start and at rest. Bottom: clusters of spheres within "
+         f"{1 + CLUSTER_DELTA:g} contact distances (freud): weight-average cluster size vs N, the same at rest "
+         "relative to the start (the criterion of C11b), and the cluster-size distribution at rest. Start = the "
+         "thermalised homogeneous state of the same N; mean ± std over seeds.")
 
 
 def write_figures(plan, results, out: Path, log=print) -> dict:

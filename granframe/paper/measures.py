@@ -127,47 +127,53 @@ def constant_restitution_walls(ctx, claim) -> Measured:
     return Measured(None, 0.0, text, all(v.mean() < min(d_nofric, 0.9) for v in const.values()))
 
 
-def _periodic_sizes(ctx):
-    return sorted(set(ctx.plan.periodic_sizes) | {ctx.plan.big})
-
-
-def _periodic_structure(ctx):
-    """{N: (dispersion at start, at rest, mean cluster size at start, at rest)} seed means, periodic box."""
+def periodic_structure(plan, results) -> dict:
+    """{N: (dispersion at start, at rest, mean cluster size at start, at rest)} in the periodic box, each an
+    array over the seeds that ended normally (cluster sizes: weight averages Σs²/Σs, bonds within
+    (1 + CLUSTER_DELTA) contact distances, freud)."""
     out = {}
-    for n in _periodic_sizes(ctx):
-        rs = completed(select(ctx.results, "periodic_friction", n))
+    for n in sorted(set(plan.periodic_sizes) | {plan.big}):
         rows = []
-        for r in rs:
+        for r in completed(select(results, "periodic_friction", n)):
             s0, s1 = r["snapshots"][0.0], r["snapshots"]["final"]
             rows.append((r["series"]["dispersion"][0], last(r, "dispersion"),
                          mean_cluster_size(s0["positions"], s0["radius"], r["size"], True, CLUSTER_DELTA),
                          mean_cluster_size(s1["positions"], s1["radius"], r["size"], True, CLUSTER_DELTA)))
-        out[n] = tuple(np.mean(rows, axis=0))
+        out[n] = tuple(np.array(rows).T)
     return out
 
 
 def _structure_text(st) -> str:
+    def mean(v):
+        return float(np.mean(v))
+
     return (f"dispersion index of {FIELD_CELLS} × {FIELD_CELLS} cell counts, start → rest: "
-            + ", ".join(f"N = {n}: {a:.2f} → {b:.2f}" for n, (a, b, _, _) in st.items())
+            + ", ".join(f"N = {n}: {mean(a):.2f} → {mean(b):.2f}" for n, (a, b, _, _) in st.items())
             + f"; weight-average cluster size (bonds within {1 + CLUSTER_DELTA:g} contact distances), start → rest: "
-            + ", ".join(f"N = {n}: {c:.2f} → {d:.2f}" for n, (_, _, c, d) in st.items()))
+            + ", ".join(f"N = {n}: {mean(c):.3g} → {mean(d):.3g}" for n, (_, _, c, d) in st.items()))
 
 
 def periodic_clustering_appears(ctx, claim) -> Measured:
-    st = _periodic_structure(ctx)
-    return Measured(None, 0.0, _structure_text(st), all(b > a and d > c for a, b, c, d in st.values()))
+    st = periodic_structure(ctx.plan, ctx.results)
+    return Measured(None, 0.0, _structure_text(st) + " (seed means)",
+                    all(np.mean(b) > np.mean(a) and np.mean(d) > np.mean(c) for a, b, c, d in st.values()))
 
 
 def periodic_clustering_grows(ctx, claim) -> Measured:
-    st = _periodic_structure(ctx)
-    rest_disp = [v[1] for v in st.values()]
-    rest_size = [v[3] for v in st.values()]
-    growth = [v[1] / v[0] for v in st.values()]
-    text = (_structure_text(st) + "; dispersion at rest relative to the start: "
-            + ", ".join(f"{g:.2f}" for g in growth))
-    increasing = all(b > a for a, b in zip(rest_disp, rest_disp[1:])) and all(
-        b > a for a, b in zip(rest_size, rest_size[1:]))
-    return Measured(None, 0.0, text, bool(increasing))
+    """The weight-average cluster size at rest relative to the thermalised start of the same N, per seed: the
+    start is the homogeneous state at the same area fraction, so the ratio removes what the density alone
+    does, and since the start's own cluster size rises with N it works against the claim. The raw
+    dispersion index at rest is reported beside (it does not decide)."""
+    st = periodic_structure(ctx.plan, ctx.results)
+    growth = {n: d / c for n, (_, _, c, d) in st.items()}
+    means = [float(np.mean(g)) for g in growth.values()]
+    disp = [float(np.mean(b)) for _, b, _, _ in st.values()]
+    text = (_structure_text(st) + " (seed means); cluster size at rest / at start per seed: "
+            + ", ".join(f"N = {n}: {np.mean(g):.3g} (seeds {np.min(g):.3g}–{np.max(g):.3g})"
+                        for n, g in growth.items())
+            + "; the raw dispersion index at rest " + ("increases" if all(np.diff(disp) > 0) else "does not increase")
+            + " monotonically with N")
+    return Measured(None, 0.0, text, bool(all(np.diff(means) > 0)))
 
 
 # ----------------------------------------------------------------------------- phases and energy
@@ -296,9 +302,13 @@ def walls_barely_matter(ctx, claim) -> Measured:
     walls = select(ctx.results, "walls_friction", big)
     e_diff = float(np.nanmax(np.abs(np.nanmean(norm_energy(per, "E_tot"), 0)
                                     - np.nanmean(norm_energy(walls, "E_tot"), 0))))
-    c_diff = max(float(np.nanmax(np.abs(stats(per, k)["mean"] - stats(walls, k)["mean"]))) / big
-                 for k in ("n_slip", "n_roll", "n_move"))
-    text = f"N = {big}: max |ΔE/E0| = {e_diff:.3f}, max |Δn|/N = {c_diff:.3f} (periodic − walls, seed means)"
+    t = per[0]["times"]
+    diff = {k: np.abs(stats(per, k)["mean"] - stats(walls, k)["mean"]) / big for k in ("n_slip", "n_roll", "n_move")}
+    worst = max(diff, key=lambda k: np.nanmax(diff[k]))
+    c_diff = float(np.nanmax(diff[worst]))
+    t_worst = float(t[int(np.nanargmax(diff[worst]))])
+    text = (f"N = {big}: max |ΔE/E0| = {e_diff:.3f}, max |Δn|/N = {c_diff:.3f} ({worst} at t = {t_worst:.3g} s; "
+            f"periodic − walls, seed means)")
     return Measured(None, 0.0, text, bool(e_diff <= 0.1 and c_diff <= 0.1))
 
 

@@ -2,8 +2,9 @@
 
 The prose lives in the template; every number in it is a placeholder filled here from the scenario
 configs (as loaded by :func:`granframe.load_config`) or from the computed results. The report also
-names the git commit (if any) and a digest of the core, physics and engine sources it was generated
-with, so that a test can tell whether a committed report belongs to the sources of HEAD.
+names the git commit (if any) and the digests of the simulation and measurement sources it was
+generated with (:mod:`granframe.paper.provenance`), so that a test can tell whether a committed report
+belongs to the sources of HEAD.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 from .. import __version__
 from ..config import load_config
 from .figures import PAPER_SAYS
-from .provenance import git_commit, source_digest
+from .provenance import digests, git_commit
 from .results import extrapolated_time, select
 from .scenarios import load_scenario
 from .tables import table_notes
@@ -180,9 +181,12 @@ def _figures(figs) -> str:
 def _timings_table(timings, wall) -> str:
     lines = ["| part | runs | CPU s | longest run s |", "|---|---|---|---|"]
     for k, v in timings.items():
-        if isinstance(v, tuple):
+        if isinstance(v, tuple) and k != "load":
             lines.append(f"| {k} | {v[2]} | {v[0]:.1f} | {v[1]:.2f} |")
     lines += ["", f"Runs: {timings['runs_wall']:.1f} s wall; total {wall:.1f} s wall."]
+    if "load" in timings:  # the machine may be shared: wall times scale with its load
+        before, after = (" / ".join(f"{x:.1f}" for x in v) for v in timings["load"])
+        lines.append(f"Load average of the machine (1, 5, 15 min) before the runs {before}, after {after}.")
     return "\n".join(lines)
 
 
@@ -199,7 +203,8 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
     lx, ly = cfg.boundary.size
     return {
         "command": "granframe reproduce" + (" --quick" if quick else ""),
-        "version": __version__, "commit": git_commit(), "source_digest": source_digest(), "wall": wall,
+        "version": __version__, "commit": git_commit(), "wall": wall,
+        **{f"{kind}_digest": value for kind, value in digests().items()},
         "cores": os.cpu_count(),
         "quick_note": (" **Quick mode**: fewer seeds, smaller systems, shorter thermalisation — not the reference "
                        "numbers." if quick else ""),

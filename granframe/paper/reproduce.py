@@ -31,7 +31,9 @@ def main(out, quick: bool = False, processes: int | None = None, log=print) -> d
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     processes = processes or max(1, min(2, os.cpu_count() or 1))
+    load0 = os.getloadavg()
     results, timings = run_all(plan, processes, log)
+    timings["load"] = (load0, os.getloadavg())  # 1-, 5- and 15-minute load averages before and after the runs
     with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)  # NaN means of empty groups (e.g. no slipping sphere)
         rows1, rows2 = write_tables(plan, results, out, log)

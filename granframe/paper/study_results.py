@@ -21,7 +21,7 @@ from ..analysis import dissipation_rate, velocity_field, wall_distance_stats
 from ..io.h5md import open_run, read_frames, read_observables, run_status
 from ..workflow import config_of_run
 from . import claims as C
-from .provenance import git_commit, source_digest
+from .provenance import digests, git_commit
 from .results import window_end
 from .runs import FIELD_CELLS, FIG6_TIMES
 
@@ -310,7 +310,7 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
         figures.append((name, label))
 
     summary = {"table": table, "observables": [list(o) for o in OBSERVABLES], "figures": figures, "wall": wall,
-               "source_digest": source_digest(), "commit": git_commit(),
+               "digests": digests(), "commit": git_commit(),
                "rms_500": rms_500, "runs": len(rows),
                "closest": {k: {**v, "variants": [[p.axis, p.label] for p in v["variants"]]}
                            for k, v in closest.items()},
@@ -362,8 +362,9 @@ def section(summary, prefix="study/") -> str:
     lines = [head, "|" + "---|" * (len(obs) + 2)]
     for e in summary["table"]:
         lines.append(f"| {e['axis']} | {e['label']} | " + " | ".join(_fmt(e[f'{k}@{n}'], k) for k, n, *_ in obs) + " |")
-    parts = [f"`granframe reproduce --study` at git commit `{summary['commit']}` (digest of the core, physics and "
-             f"engine sources `{summary['source_digest']}`): {summary['runs']} runs in {summary['wall'] / 60:.0f} min "
+    parts = [f"`granframe reproduce --study` at git commit `{summary['commit']}` (digests of the simulation sources "
+             f"`{summary['digests']['simulation']}`, of the measurement sources `{summary['digests']['measurement']}`): "
+             f"{summary['runs']} runs in {summary['wall'] / 60:.0f} min "
              "wall. Every setting changes one open choice of scenario 1 and is run for N = 500, 1000 and 1600; seed "
              "means ± standard deviations over the seeds of each setting. Sustained contacts appear as soon as the "
              "engine counts them (— until then).", "", "\n".join(lines), "", "#### Which choice moves what", "",
