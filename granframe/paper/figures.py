@@ -70,7 +70,14 @@ def _saver(out: Path, figures: dict):
 def _size_distribution(sizes, bins):
     """Fraction of the spheres in clusters of sizes within each of the logarithmic ``bins`` (spheres)."""
     weights, _ = np.histogram(sizes, bins=bins, weights=sizes)
-    return weights / sizes.sum()
+    return np.where(weights > 0, weights / sizes.sum(), np.nan)  # empty bins left out of the log plot
+
+
+def _mean_range(ax, x, values, **style):
+    """Seed means at ``x`` with bars from the least to the largest seed."""
+    mean = np.array([np.mean(v) for v in values])
+    spread = [mean - [np.min(v) for v in values], [np.max(v) for v in values] - mean]
+    ax.errorbar(x, mean, yerr=spread, capsize=2, **style)
 
 
 def _periodic_clustering(plt, plan, results, save) -> None:
@@ -86,16 +93,14 @@ def _periodic_clustering(plt, plan, results, save) -> None:
         _band(axs[0, 0], rs, "dispersion", rs[0]["times"] > 0, f"N = {n}")
         sizes = np.concatenate([cluster_sizes(r["snapshots"]["final"]["positions"], r["snapshots"]["final"]["radius"],
                                               r["size"], True, CLUSTER_DELTA) for r in completed(rs)])
-        axs[1, 2].loglog(np.sqrt(bins[1:] * bins[:-1]), _size_distribution(sizes, bins), "o-", ms=3, label=f"N = {n}")
+        axs[1, 2].loglog(np.sqrt(bins[1:] * bins[:-1]), _size_distribution(sizes, bins), "o:", ms=4, label=f"N = {n}")
     measures = ((0, 1, "dispersion index", axs[0, 1], axs[0, 2], ""),
                 (2, 3, "mean cluster size Σs²/Σs", axs[1, 0], axs[1, 1], " (decides C11b)"))
     for start, rest, name, raw, rel, note in measures:
         for k, fmt, colour, label in ((start, "o--", "0.5", "start"), (rest, "s-", "tab:blue", "at rest")):
-            v = [structure[n][k] for n in ns]
-            raw.errorbar(ns, [np.mean(x) for x in v], yerr=[np.std(x) for x in v], fmt=fmt, color=colour, label=label)
-        ratio = [structure[n][rest] / structure[n][start] for n in ns]
-        rel.errorbar(ns, [np.mean(x) for x in ratio], yerr=[np.std(x) for x in ratio], fmt="s-", color="tab:red",
-                     label="at rest / start" + note)
+            _mean_range(raw, ns, [structure[n][k] for n in ns], fmt=fmt, color=colour, label=label)
+        _mean_range(rel, ns, [structure[n][rest] / structure[n][start] for n in ns], fmt="s-", color="tab:red",
+                    label="at rest / start" + note)
         raw.set(xlabel="N", ylabel=name, yscale="log" if start else "linear")
         rel.set(xlabel="N", ylabel=f"{name}: at rest / start", yscale="log")
     axs[0, 0].set(xscale="log", xlabel="t (s)", ylabel=f"dispersion index ({FIELD_CELLS} × {FIELD_CELLS} cells)")
@@ -108,7 +113,7 @@ def _periodic_clustering(plt, plan, results, save) -> None:
          "placement) vs time, and vs N at the start and at rest. Bottom: clusters of spheres within "
          f"{1 + CLUSTER_DELTA:g} contact distances (freud): weight-average cluster size vs N, the same at rest "
          "relative to the start (the criterion of C11b), and the cluster-size distribution at rest. Start = the "
-         "thermalised homogeneous state of the same N; mean ± std over seeds.")
+         "thermalised homogeneous state of the same N; seed means, bars from the least to the largest seed.")
 
 
 def write_figures(plan, results, out: Path, log=print) -> dict:

@@ -167,10 +167,13 @@ def periodic_clustering_grows(ctx, claim) -> Measured:
     st = periodic_structure(ctx.plan, ctx.results)
     growth = {n: d / c for n, (_, _, c, d) in st.items()}
     means = [float(np.mean(g)) for g in growth.values()]
+    sem = [float(np.std(g) / np.sqrt(max(1, g.size - 1))) for g in growth.values()]
+    steps = [(b - a) / np.hypot(sa, sb) for a, b, sa, sb in zip(means, means[1:], sem, sem[1:])]
     disp = [float(np.mean(b)) for _, b, _, _ in st.values()]
     text = (_structure_text(st) + " (seed means); cluster size at rest / at start per seed: "
             + ", ".join(f"N = {n}: {np.mean(g):.3g} (seeds {np.min(g):.3g}–{np.max(g):.3g})"
                         for n, g in growth.items())
+            + "; each step in N in standard errors of the difference: " + ", ".join(f"{z:+.1f}" for z in steps)
             + "; the raw dispersion index at rest " + ("increases" if all(np.diff(disp) > 0) else "does not increase")
             + " monotonically with N")
     return Measured(None, 0.0, text, bool(all(np.diff(means) > 0)))
