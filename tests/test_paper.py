@@ -188,7 +188,7 @@ def test_committed_reproduction_belongs_to_the_sources_of_head():
     assert not commit.endswith("-dirty"), f"docs/reproduction was generated from uncommitted sources ({commit})"
     assert (simulation, measurement) == (now["simulation"], now["measurement"]), (
         f"docs/reproduction (commit {commit}) was generated from other sources: digests {simulation}/{measurement}, "
-        f"HEAD {now['simulation']}/{now['measurement']}; regenerate it with granframe reproduce --out docs/reproduction")
+        f"HEAD {now['simulation']}/{now['measurement']}; regenerate: granframe reproduce --out docs/reproduction")
     study = DOCS / "study" / "summary.json"
     if study.exists():
         summary = json.loads(study.read_text())

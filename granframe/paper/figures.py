@@ -104,7 +104,8 @@ def _periodic_clustering(plt, plan, results, save) -> None:
         raw.set(xlabel="N", ylabel=name, yscale="log" if start else "linear")
         rel.set(xlabel="N", ylabel=f"{name}: at rest / start", yscale="log")
     axs[0, 0].set(xscale="log", xlabel="t (s)", ylabel=f"dispersion index ({FIELD_CELLS} × {FIELD_CELLS} cells)")
-    axs[1, 2].set(xlabel="cluster size s (spheres, logarithmic bins)", ylabel="fraction of spheres in clusters of size s")
+    axs[1, 2].set(xlabel="cluster size s (spheres, logarithmic bins)",
+                  ylabel="fraction of spheres in clusters of size s")
     for ax in axs.flat:
         ax.legend(fontsize=7, title="at rest, all seeds" if ax is axs[1, 2] else None, title_fontsize=7)
     fig.tight_layout()

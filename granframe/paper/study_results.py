@@ -362,8 +362,9 @@ def section(summary, prefix="study/") -> str:
     lines = [head, "|" + "---|" * (len(obs) + 2)]
     for e in summary["table"]:
         lines.append(f"| {e['axis']} | {e['label']} | " + " | ".join(_fmt(e[f'{k}@{n}'], k) for k, n, *_ in obs) + " |")
+    digest = summary["digests"]
     parts = [f"`granframe reproduce --study` at git commit `{summary['commit']}` (digests of the simulation sources "
-             f"`{summary['digests']['simulation']}`, of the measurement sources `{summary['digests']['measurement']}`): "
+             f"`{digest['simulation']}`, of the measurement sources `{digest['measurement']}`): "
              f"{summary['runs']} runs in {summary['wall'] / 60:.0f} min "
              "wall. Every setting changes one open choice of scenario 1 and is run for N = 500, 1000 and 1600; seed "
              "means ± standard deviations over the seeds of each setting. Sustained contacts appear as soon as the "
