@@ -9,6 +9,7 @@ nav:
       - Install: user-guide/install.md
       - First run: user-guide/first-run.md
       - Config reference: user-guide/config-reference.md
+      - Initial states: user-guide/starts.md
       - Output format: user-guide/output-format.md
       - Restart: user-guide/restart.md
       - Sweeps: user-guide/sweeps.md

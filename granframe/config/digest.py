@@ -3,7 +3,8 @@
 Sweeps and resume key their runs by :func:`config_digest`, never by file names: a run file whose
 stored digest differs from the config at hand holds another run. Keys that change what is
 computed or written count; ``output.max_bytes`` and ``output.checkpoint_every_events`` do not
-(they change neither the trajectory nor the file's samples).
+(they change neither the trajectory nor the file's samples), nor do keys of another kind of start than the
+config's (``ONLY_FOR_KIND``).
 """
 
 from __future__ import annotations
@@ -30,8 +31,15 @@ def flat(table: dict, prefix: str = "") -> dict:
     return out
 
 
+#: keys that count only for one kind of start (``particles.initial.kind``): added after run files of the other kinds
+#: were written, whose digests stay valid without them
+ONLY_FOR_KIND = {"particles.initial.relax_collisions": "direct"}
+
+
 def _identity(cfg: RunConfig) -> dict:
-    return {k: v for k, v in flat(to_dict(cfg)).items() if k not in NOT_IN_DIGEST}
+    kind = cfg.particles.initial.kind
+    return {k: v for k, v in flat(to_dict(cfg)).items()
+            if k not in NOT_IN_DIGEST and ONLY_FOR_KIND.get(k, kind) == kind}
 
 
 def config_digest(cfg: RunConfig) -> str:

@@ -16,7 +16,7 @@ import attrs
 
 from ..core.state import STEEL_DENSITY
 from ..core.validation import in_range, non_negative, one_of, positive
-from ..initial import CALIBRATIONS, paper_initial_state
+from ..initial import CALIBRATIONS, direct_initial_state, paper_initial_state
 from ..physics.base import Boundary, CollisionRule, SubstrateModel
 from ..physics.boundary import Walls
 from ..physics.collision import VelocityDependentRestitution
@@ -43,6 +43,7 @@ def _keyword_defaults(function) -> dict:
 
 SIMULATION_DEFAULTS = _keyword_defaults(Simulation.__init__)
 PAPER_START_DEFAULTS = _keyword_defaults(paper_initial_state)
+DIRECT_START_DEFAULTS = _keyword_defaults(direct_initial_state)
 
 
 def _optional(validator):
@@ -92,26 +93,32 @@ class InitialConfig:
     """Initial condition.
 
     ``kind``: ``"paper"`` (lattice, random velocities, ``collisions_per_particle`` elastic frictionless
-    collisions per sphere, then spins set to rolling — the paper's protocol), ``"lattice"`` (lattice and
+    collisions per sphere, then spins set to rolling — the paper's protocol), ``"direct"`` (random
+    non-overlapping positions, Maxwell–Boltzmann velocities, spins rolling, then ``relax_collisions`` elastic
+    collisions per sphere: :func:`granframe.initial.direct_initial_state`, O(n)), ``"lattice"`` (lattice and
     random velocities, zero spins, no thermalisation) or ``"file"`` (the last frame, or ``frame``, of a
     granframe H5MD file, or an ``.npz`` file with ``positions``, ``velocities``, ``spins``, ``radius``,
-    ``mass``). ``rms_speed`` (m/s) sets the root-mean-square speed of the lattice start; ``calibration``
+    ``mass``). ``rms_speed`` (m/s) sets the root-mean-square speed of the start; ``calibration``
     may instead scale the (thermalised) start to a speed ``max_speed`` (m/s) measured on it
     (:func:`granframe.initial.calibrate_speed`).
     """
 
-    kind: str = attrs.field(default="paper", validator=one_of("paper", "lattice", "file"),
-                            metadata=_doc("initial condition: paper, lattice or file"))
+    kind: str = attrs.field(default="paper", validator=one_of("paper", "direct", "lattice", "file"),
+                            metadata=_doc("initial condition: paper, direct, lattice or file"))
     rms_speed: float = attrs.field(default=PAPER_START_DEFAULTS["rms_speed"], validator=non_negative,
-                                   metadata=_doc("root-mean-square speed of the lattice start", "m/s"))
+                                   metadata=_doc("root-mean-square speed of the start (kind = paper, direct or "
+                                                 "lattice; before any calibration)", "m/s"))
     collisions_per_particle: float = attrs.field(
         default=PAPER_START_DEFAULTS["collisions_per_particle"], validator=non_negative,
         metadata=_doc("elastic frictionless collisions per sphere before the run (kind = paper)", "1"))
+    relax_collisions: float = attrs.field(
+        default=DIRECT_START_DEFAULTS["relax_collisions"], validator=non_negative,
+        metadata=_doc("elastic frictionless collisions per sphere after the random placement (kind = direct)", "1"))
     path: typing.Optional[str] = attrs.field(
         default=None, metadata=_doc("H5MD run file or .npz (kind = file); relative to the config file"))
     frame: int = attrs.field(default=-1, metadata=_doc("frame of the run file to start from (-1: last)"))
     calibration: str = attrs.field(default="rms_speed", validator=one_of(*CALIBRATIONS), metadata=_doc(
-        "what sets the start's speed scale (kind = paper or lattice; applied after the thermalisation): rms_speed, "
+        "what sets the start's speed scale (kind = paper, direct or lattice; applied after the thermalisation): rms_speed, "
         "field_max (longest arrow of the coarse-grained velocity field, averaged over reassignments of the "
         "velocities, = max_speed) or sphere_max (largest sphere speed = max_speed)"))
     max_speed: typing.Optional[float] = attrs.field(default=None, validator=_optional(positive), metadata=_doc(

@@ -1,10 +1,11 @@
-"""From a config to a simulation: the initial State (lattice, the paper's protocol or a file), then the Simulation."""
+"""From a config to a simulation: the initial State (lattice, the paper's protocol, the direct start or a file),
+then the Simulation."""
 
 from __future__ import annotations
 
 from ..config import ConfigError, RunConfig, load_config, parse_toml
 from ..core.state import State
-from ..initial import calibrate_speed, lattice_state, thermalize
+from ..initial import calibrate_speed, direct_initial_state, lattice_state, thermalize
 from ..io.h5md import load_state, read_config_text
 from ..simulation import Simulation
 
@@ -24,13 +25,19 @@ def calibrated(cfg: RunConfig, state: State) -> State:
 
 def build_state(cfg: RunConfig, progress=None) -> State:
     """The initial :class:`~granframe.State` of ``cfg`` (thermalised for kind = "paper", reporting the
-    fraction done to ``progress`` if given; then calibrated as ``particles.initial.calibration`` says)."""
+    fraction done to ``progress`` if given; drawn directly for kind = "direct"; then calibrated as
+    ``particles.initial.calibration`` says)."""
     p, init = cfg.particles, cfg.particles.initial
     if init.kind == "file":
         state = load_state(init.path, frame=init.frame)
         if state.n != p.n:
             raise ConfigError(f"particles.n = {p.n} does not match the {state.n} spheres in {init.path!r}")
         return state
+    if init.kind == "direct":
+        start = direct_initial_state(p.n, seed=cfg.seed, size=cfg.boundary.size, diameter=p.diameter,
+                                     rms_speed=init.rms_speed, relax_collisions=init.relax_collisions,
+                                     periodic=cfg.boundary.periodic, mass=p.particle_mass)
+        return calibrated(cfg, start)
     start = lattice_start(cfg)
     if init.kind == "paper":
         start = thermalize(start, cfg.boundary, init.collisions_per_particle, progress)
