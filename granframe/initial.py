@@ -185,7 +185,7 @@ def maxwell_boltzmann_velocities(n: int, rms_speed: float, rng: np.random.Genera
     return vel * (rms_speed / rms) if rms > 0 else vel
 
 
-@kernel(inline="always")
+@kernel(inline=True)
 def _minimum_image(d, period):
     """The separation ``d`` (m) shifted by a period into [−period/2, period/2]."""
     if d > 0.5 * period:
