@@ -3,8 +3,8 @@ relaxation) against independent references: exact constraints (no overlap, zero 
 normal velocity components (KS, no fitted parameter), the contact value of the pair correlation of an
 equilibrium hard-disk fluid (Henderson's equation of state), and the paper's thermalised start (two-sample KS).
 
-Cost: ~15 s on 2 cores (8 paper starts of 500 spheres; the elastic loops are the thermalisation's, compiled
-for other tests too). benchmarks/start_equivalence.py runs the full comparison (docs/user-guide/starts.md).
+Cost: ~7 s once the elastic loops are compiled (8 paper starts of 500 spheres are 4 s of it; the loops are the
+thermalisation's, compiled for other tests too). benchmarks/start_equivalence.py runs the full comparison (docs/user-guide/starts.md).
 """
 
 import math
@@ -73,6 +73,10 @@ def test_velocity_components_are_normal_with_the_given_rms():
     for component in v.T:
         assert stats.kstest(component, "norm", args=(0.0, sigma)).pvalue > 1e-3
     assert stats.kstest(np.hypot(*v.T), "rayleigh", args=(0.0, sigma)).pvalue > 1e-3
+    # the tests have power: speeds 5 % too high, and the lattice start's uniform speeds, are rejected
+    assert stats.kstest(1.05 * np.hypot(*v.T), "rayleigh", args=(0.0, sigma)).pvalue < 1e-9
+    uniform = np.concatenate([gf.lattice_state(500, size=BOX, rms_speed=RMS, seed=s).velocities for s in range(20)])
+    assert max(stats.kstest(c, "norm", args=(0.0, sigma)).pvalue for c in uniform.T) < 1e-5
 
 
 def contact_g(states, size):
@@ -102,14 +106,17 @@ def observables(states):
 
 def test_direct_start_is_equivalent_to_the_paper_start():
     """Two-sample KS on speeds, x, y, wall and nearest-neighbour distances (8 starts of 500 spheres each); the
-    full version is benchmarks/start_equivalence.py. The test has power: the lattice start is rejected."""
+    full version is benchmarks/start_equivalence.py. The test has power: speeds 10 % too high are rejected, and
+    so is the lattice start (its speeds, wall and neighbour distances)."""
     seeds = range(1, 9)
     paper = observables([gf.paper_initial_state(n=500, seed=s) for s in seeds])
     direct = observables([gf.direct_initial_state(n=500, seed=100 + s) for s in seeds])
     p = {name: stats.ks_2samp(paper[name], direct[name]).pvalue for name in paper}
     assert min(p.values()) > 1e-3, p
-    lattice = observables([gf.lattice_state(500, size=BOX, seed=s) for s in seeds])
-    assert stats.ks_2samp(paper["neighbour"], lattice["neighbour"]).pvalue < 1e-6
+    assert stats.ks_2samp(paper["speed"], 1.1 * direct["speed"]).pvalue < 1e-6
+    lattice = observables([gf.lattice_state(500, size=BOX, rms_speed=RMS, seed=s) for s in seeds])
+    for name in ("speed", "wall", "neighbour"):
+        assert stats.ks_2samp(paper[name], lattice[name]).pvalue < 1e-6, name
 
 
 def test_unreachable_density_is_refused_naming_the_area_fraction_and_the_limit():
