@@ -99,7 +99,8 @@ def main(argv=None):
         for seed in range(1, args.seeds + 1):
             r = child(n, seed)
             runs.append(r)
-            print(f"N={n} seed={seed}: start {r['start_s']:.1f} s, run {r['run_s']:.1f} s (CPU {r['run_cpu_s']:.1f} s), "
+            print(f"N={n} seed={seed}: start {r['start_s']:.1f} s, run {r['run_s']:.1f} s "
+                  f"(CPU {r['run_cpu_s']:.1f} s), "
                   f"{r['events']} events ({', '.join(f'{k} {v}' for k, v in r['counts'].items())}), stop {r['stop']}, "
                   f"t_rest {r['t_rest']:.2f} s, peak RSS {r['peak_rss'] / 2**20:.0f} MiB, "
                   f"load {r['load_start']:.1f} → {r['load_end']:.1f}", flush=True)

@@ -147,10 +147,12 @@ def main(argv=None):
         if runs[0]["counts"]:
             total = [sum(r["counts"].values()) for r in runs]
             events = statistics.median(total)
-            per_collision = statistics.median(t / (r["counts"]["pair"] + r["counts"]["wall"]) for t, r in zip(total, runs))
+            per_collision = statistics.median(t / (r["counts"]["pair"] + r["counts"]["wall"])
+                                              for t, r in zip(total, runs))
             cells = statistics.median(r["counts"]["cell"] / t for t, r in zip(total, runs))
             extra = f"{events:.3g} | {per_collision:.2f} | {100 * cells:.0f} %"
-        lines.append(f"| {name} | {wall:.3g} | {loop_s:.3g} | {100 * (1 - loop_s / wall):.1f} % | {cpu:.3g} | {extra} |")
+        outside = 100 * (1 - loop_s / wall)
+        lines.append(f"| {name} | {wall:.3g} | {loop_s:.3g} | {outside:.1f} % | {cpu:.3g} | {extra} |")
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:

@@ -4,7 +4,8 @@ normal velocity components (KS, no fitted parameter), the contact value of the p
 equilibrium hard-disk fluid (Henderson's equation of state), and the paper's thermalised start (two-sample KS).
 
 Cost: ~7 s once the elastic loops are compiled (8 paper starts of 500 spheres are 4 s of it; the loops are the
-thermalisation's, compiled for other tests too). benchmarks/start_equivalence.py runs the full comparison (docs/user-guide/starts.md).
+thermalisation's, compiled for other tests too). benchmarks/start_equivalence.py runs the full comparison
+(docs/user-guide/starts.md).
 """
 
 import math
@@ -130,7 +131,8 @@ def test_unreachable_density_is_refused_naming_the_area_fraction_and_the_limit()
 
 def test_placement_that_runs_out_of_attempts_says_how_far_it_got(monkeypatch):
     monkeypatch.setattr(initial, "PLACEMENT_ATTEMPTS", 1)
-    with pytest.raises(ValueError, match=r"area fraction 0\.3142 was not reached by random placement: \d+ of 1000 spheres"):
+    with pytest.raises(ValueError,
+                       match=r"area fraction 0\.3142 was not reached by random placement: \d+ of 1000 spheres"):
         gf.direct_initial_state(n=1000, seed=1, relax_collisions=0)
 
 

@@ -118,8 +118,8 @@ class InitialConfig:
         default=None, metadata=_doc("H5MD run file or .npz (kind = file); relative to the config file"))
     frame: int = attrs.field(default=-1, metadata=_doc("frame of the run file to start from (-1: last)"))
     calibration: str = attrs.field(default="rms_speed", validator=one_of(*CALIBRATIONS), metadata=_doc(
-        "what sets the start's speed scale (kind = paper, direct or lattice; applied after the thermalisation): rms_speed, "
-        "field_max (longest arrow of the coarse-grained velocity field, averaged over reassignments of the "
+        "what sets the start's speed scale (kind = paper, direct or lattice; applied after the thermalisation): "
+        "rms_speed, field_max (longest arrow of the coarse-grained velocity field, averaged over reassignments of the "
         "velocities, = max_speed) or sphere_max (largest sphere speed = max_speed)"))
     max_speed: typing.Optional[float] = attrs.field(default=None, validator=_optional(positive), metadata=_doc(
         "speed the start is scaled to (calibration = field_max or sphere_max)", "m/s"))
