@@ -16,12 +16,13 @@ HERE = Path(__file__).resolve().parent
 
 
 def git_commit() -> str:
-    """Short commit of this checkout, marked if tracked files have uncommitted changes ("unknown" outside git)."""
+    """Short commit of this checkout, marked if the code (granframe/, benchmarks/) has uncommitted changes
+    ("unknown" outside git); a docs page being generated does not count."""
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True, text=True,
                                 check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=HERE,
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "../granframe", "."],
+                               cwd=HERE, capture_output=True, text=True, check=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return f"`{commit}`" + (" (with uncommitted changes)" if dirty else "")
