@@ -155,6 +155,9 @@ def paper_initial_state(n: int = 500, seed=None, size=(0.25, 0.25), diameter: fl
     ``rms_speed`` (m/s) sets the energy; the paper does not state it fully. The default 0.4 m/s
     makes the largest speed in a 500-sphere Maxwell–Boltzmann state about 1 m/s, which matches
     the paper's Fig. 6 (largest local velocity 0.99 m/s at t = 0). ``progress``: see :func:`thermalize`.
+
+    ``size`` (m) stays the paper's box at any ``n``, as in the paper's size series (the density grows with n);
+    ``size=box_at_density(n)`` keeps the paper's area fraction 0.157 instead (docs/user-guide/starts.md).
     """
     from .physics.boundary import Periodic, Walls
 
@@ -195,6 +198,16 @@ def _minimum_image(d, period):
     return d
 
 
+@kernel(inline=True)
+def _neighbour_cell(c, offset, count, periodic):
+    """Index of the cell ``offset`` cells from cell ``c`` along an axis of ``count`` cells: wrapped around if
+    ``periodic``, else −1 outside the box."""
+    k = c + offset
+    if periodic:
+        return k % count
+    return k if 0 <= k < count else -1
+
+
 @kernel
 def _place(uniform, origin, span, period, sigma, cell_width, ncell, periodic, pos, count, head, link):
     """Random sequential placement: candidate k is ``origin + span * uniform[k]``; it is kept if no sphere
@@ -218,16 +231,12 @@ def _place(uniform, origin, span, period, sigma, cell_width, ncell, periodic, po
         cy = min(int(y / cell_width[1]), ncy - 1)
         free = True
         for oy in range(-1, 2):
-            iy = cy + oy
-            if periodic:
-                iy %= ncy
-            elif iy < 0 or iy >= ncy:
+            iy = _neighbour_cell(cy, oy, ncy, periodic)
+            if iy < 0:
                 continue
             for ox in range(-1, 2):
-                ix = cx + ox
-                if periodic:
-                    ix %= ncx
-                elif ix < 0 or ix >= ncx:
+                ix = _neighbour_cell(cx, ox, ncx, periodic)
+                if ix < 0:
                     continue
                 j = head[iy * ncx + ix]
                 while j >= 0:

@@ -60,14 +60,6 @@ def test_relaxation_is_elastic_and_keeps_rolling_spins():
     assert not np.allclose(s.positions, placed.positions)
 
 
-def test_same_seed_same_start():
-    a = gf.direct_initial_state(n=300, seed=3, relax_collisions=1)
-    b = gf.direct_initial_state(n=300, seed=3, relax_collisions=1)
-    c = gf.direct_initial_state(n=300, seed=4, relax_collisions=1)
-    np.testing.assert_array_equal(a.table, b.table)
-    assert not np.array_equal(a.positions, c.positions)
-
-
 def test_velocity_components_are_normal_with_the_given_rms():
     v = np.concatenate([gf.direct_initial_state(n=500, seed=s, relax_collisions=0).velocities for s in range(20)])
     sigma = RMS / math.sqrt(2)

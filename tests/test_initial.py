@@ -92,10 +92,11 @@ def test_paper_size_thermalisation_keeps_energy():
     assert e_trans == pytest.approx(start.kinetic_energy(), rel=1e-12)
 
 
-def test_same_seed_same_start():
-    a = gf.paper_initial_state(n=100, seed=3, collisions_per_particle=50)
-    b = gf.paper_initial_state(n=100, seed=3, collisions_per_particle=50)
-    c = gf.paper_initial_state(n=100, seed=4, collisions_per_particle=50)
+@pytest.mark.parametrize("start", [lambda seed: gf.paper_initial_state(n=100, seed=seed, collisions_per_particle=50),
+                                   lambda seed: gf.direct_initial_state(n=300, seed=seed, relax_collisions=1)],
+                         ids=["paper", "direct"])
+def test_same_seed_same_start(start):
+    a, b, c = start(3), start(3), start(4)
     np.testing.assert_array_equal(a.table, b.table)
     assert not np.array_equal(a.positions, c.positions)
 
