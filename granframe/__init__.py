@@ -14,7 +14,8 @@ from .simulation import Observer, Simulation
 from .core.state import State
 from .engine.scheduler import Scheduler
 from .physics.base import Boundary, CollisionRule, SubstrateModel
-from .initial import box_at_density, direct_initial_state, lattice_state, paper_initial_state, thermalize
+from .initial import lattice_state, paper_initial_state, thermalize
+from .direct_start import box_at_density, direct_initial_state
 from .config import ConfigError, load_config
 from .workflow import build as _build  # noqa: F401  (gives Simulation.from_config its builder)
 

@@ -16,7 +16,7 @@ from scipy import stats
 from scipy.spatial import cKDTree
 
 import granframe as gf
-from granframe import initial
+from granframe import direct_start
 from granframe.analysis.spatial import wall_distances
 from granframe.analysis.structure import radial_distribution
 from granframe.config import load_config
@@ -81,7 +81,7 @@ def contact_g(states, size):
 def test_relaxed_placement_has_the_contact_correlation_of_a_hard_disk_fluid():
     """Random placement has too few pairs at contact; 5 elastic collisions per sphere give the equilibrium value
     (Henderson: g(d⁺) = (1 − 7φ/16)/(1 − φ)² = 1.311 at the paper's φ = 0.157; periodic box, no walls)."""
-    phi = initial.PAPER_AREA_FRACTION
+    phi = direct_start.PAPER_AREA_FRACTION
     henderson = (1 - 7 * phi / 16) / (1 - phi) ** 2
     seeds = range(150)
     placed = contact_g([gf.direct_initial_state(n=500, seed=s, periodic=True, relax_collisions=0) for s in seeds], BOX)
@@ -122,7 +122,7 @@ def test_unreachable_density_is_refused_naming_the_area_fraction_and_the_limit()
 
 
 def test_placement_that_runs_out_of_attempts_says_how_far_it_got(monkeypatch):
-    monkeypatch.setattr(initial, "PLACEMENT_ATTEMPTS", 1)
+    monkeypatch.setattr(direct_start, "PLACEMENT_ATTEMPTS", 1)
     with pytest.raises(ValueError,
                        match=r"area fraction 0\.3142 was not reached by random placement: \d+ of 1000 spheres"):
         gf.direct_initial_state(n=1000, seed=1, relax_collisions=0)
@@ -132,7 +132,7 @@ def test_box_at_density_keeps_the_paper_density():
     assert gf.box_at_density(500) == pytest.approx(BOX, rel=1e-14)
     lx, ly = gf.box_at_density(10**6)
     assert lx == ly == pytest.approx(0.25 * math.sqrt(2000), rel=1e-14)
-    assert 10**6 * math.pi * (D / 2) ** 2 / (lx * ly) == pytest.approx(initial.PAPER_AREA_FRACTION, rel=1e-14)
+    assert 10**6 * math.pi * (D / 2) ** 2 / (lx * ly) == pytest.approx(direct_start.PAPER_AREA_FRACTION, rel=1e-14)
 
 
 def test_config_kind_direct():

@@ -16,7 +16,8 @@ import attrs
 
 from ..core.state import STEEL_DENSITY
 from ..core.validation import in_range, non_negative, one_of, positive
-from ..initial import CALIBRATIONS, direct_initial_state, paper_initial_state
+from ..direct_start import direct_initial_state
+from ..initial import CALIBRATIONS, paper_initial_state
 from ..physics.base import Boundary, CollisionRule, SubstrateModel
 from ..physics.boundary import Walls
 from ..physics.collision import VelocityDependentRestitution
@@ -95,7 +96,7 @@ class InitialConfig:
     ``kind``: ``"paper"`` (lattice, random velocities, ``collisions_per_particle`` elastic frictionless
     collisions per sphere, then spins set to rolling — the paper's protocol), ``"direct"`` (random
     non-overlapping positions, Maxwell–Boltzmann velocities, spins rolling, then ``relax_collisions`` elastic
-    collisions per sphere: :func:`granframe.initial.direct_initial_state`, O(n)), ``"lattice"`` (lattice and
+    collisions per sphere: :func:`granframe.direct_start.direct_initial_state`, O(n)), ``"lattice"`` (lattice and
     random velocities, zero spins, no thermalisation) or ``"file"`` (the last frame, or ``frame``, of a
     granframe H5MD file, or an ``.npz`` file with ``positions``, ``velocities``, ``spins``, ``radius``,
     ``mass``). ``rms_speed`` (m/s) sets the root-mean-square speed of the start; ``calibration``

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from ..config import ConfigError, RunConfig, load_config, parse_toml
 from ..core.state import State
-from ..initial import calibrate_speed, direct_initial_state, lattice_state, thermalize
+from ..direct_start import direct_initial_state
+from ..initial import calibrate_speed, lattice_state, thermalize
 from ..io.h5md import load_state, read_config_text
 from ..simulation import Simulation
 
