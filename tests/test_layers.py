@@ -1,6 +1,6 @@
 """The import graph of granframe: layers import downward only, no circle, at most 2 upward imports.
 
-Layers, lowest first: core → physics → engine → simulation/initial/plugin → config → workflow/io →
+Layers, lowest first: core → physics → engine → simulation/initial/direct_start/plugin → config → workflow/io →
 paper → cli (the ``granframe`` package facade sits on top with cli). analysis sits beside the
 layers and imports core only. Every import is counted, also those inside functions; importing a
 parent package (``from .. import __version__``) is not an edge (the parent is imported first anyway).
@@ -17,7 +17,7 @@ LAYERS = [
     ("core",),
     ("physics",),
     ("engine",),
-    ("simulation", "initial", "plugin"),
+    ("simulation", "initial", "direct_start", "plugin"),
     ("config",),
     ("workflow", "io"),
     ("paper", "reproduce", "appendix"),  # reproduce/appendix until they move into paper/
