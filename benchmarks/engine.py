@@ -222,7 +222,7 @@ def markdown(rows, startup, load, path, args):
         lines.append(f"| cold compile ≤ 10 s per composition | {startup[0]:.1f} s | "
                      f"{'yes' if startup[0] <= 10 else 'no'} |")
         lines.append(f"| cached process start ≤ 0.5 s | {startup[1]:.2f} s | {'yes' if startup[1] <= 0.5 else 'no'} |")
-    extra = os.path.join(ROOT, "docs", "performance-notes.md")
+    extra = os.path.join(ROOT, "benchmarks", "performance-notes.md")  # the page's prose and profile
     if os.path.exists(extra):
         lines += ["", open(extra).read().strip()]
     with open(path, "w") as fh:

@@ -1,0 +1,151 @@
+"""Where the event loop's time goes: a sampling profile of the compiled loop, per function.
+
+Runs the elastic-disk system of ``benchmarks/engine.py`` (area fraction 0.3, periodic, melted for
+20 N events, then ``--events`` events) under ``perf record`` in a fresh process with empty numba
+caches, so that the loop is compiled in that process and its machine code can be named: the
+process writes perf's map of JIT symbols (``/tmp/perf-<pid>.map``) before it exits. Only samples in
+the compiled loop's functions count; helpers that LLVM inlined are inside their callers (``run``
+holds the event dispatch and the queue's inlined parts). Needs Linux ``perf``::
+
+    python benchmarks/loop_profile.py                        # N = 4096, 4·10⁶ events
+    python benchmarks/loop_profile.py --n 65536 --events 8000000
+    python benchmarks/loop_profile.py --markdown benchmarks/performance-notes.md   # the section of that page
+
+Prints the share of the loop's samples per function, and the events per pair collision with the
+shares of cell crossings and stale predictions from the run's own event counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+BEGIN, END = "<!-- profile: begin -->", "<!-- profile: end -->"
+
+
+def child(n: int, events: int, counts_path: str) -> None:
+    """Run the system (in the process perf records) and write the JIT symbol map and the event counts."""
+    import engine
+
+    sim = engine.elastic_disks(n)
+    sim.run(max_events=20 * n)
+    before = dict(sim.event_counts)
+    sim.run(max_events=events)
+    counts = {k: sim.event_counts[k] - before[k] for k in before}
+    entries = {}
+    mod = sim.scheduler.mod
+    import granframe.engine.cells as cells
+    import granframe.engine.motion as motion
+    import granframe.engine.queue as queue
+
+    for space in (mod, cells, motion, queue):
+        for name in dir(space):
+            dispatcher = getattr(space, name)
+            for cres in getattr(dispatcher, "overloads", {}).values():
+                library = cres.library
+                for f in library._final_module.functions:
+                    if not f.is_declaration:
+                        address = library.get_pointer_to_function(f.name)
+                        if address:
+                            entries[address] = f.name
+    addresses = sorted(entries)
+    with open(f"/tmp/perf-{os.getpid()}.map", "w") as fh:
+        for k, a in enumerate(addresses):
+            size = min(addresses[k + 1] - a, 1 << 20) if k + 1 < len(addresses) else 1 << 16
+            fh.write(f"{a:x} {size:x} granframe:{short_name(entries[a])}\n")
+    with open(counts_path, "w") as fh:
+        json.dump(counts, fh)
+
+
+def short_name(symbol: str) -> str:
+    """The function's dotted Python name from numba's mangled symbol (``_ZN9granframe6engine5queue...``)."""
+    if not symbol.startswith("_ZN"):
+        return symbol[:60]
+    parts, k = [], 3
+    while k < len(symbol) and symbol[k].isdigit():
+        j = k
+        while symbol[j].isdigit():
+            j += 1
+        size = int(symbol[k:j])
+        parts.append(symbol[j:j + size])
+        k = j + size
+    name = parts[-1] if parts else symbol
+    name = re.sub(r"B\d+v\d+.*$", "", name)  # numba's version and ABI tags
+    module = parts[:-1]
+    if module and module[0].startswith("granframe_loop_"):
+        module = ["loop"]
+    return ".".join(module[1:] if module and module[0] == "granframe" else module) + "." + name
+
+
+def profile(n: int, events: int) -> tuple[list[tuple[str, float]], dict]:
+    """(function, share of the loop's samples) sorted by share, and the event counts of the window."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "nb"), GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"))
+        data = os.path.join(tmp, "perf.data")
+        counts_path = os.path.join(tmp, "counts.json")
+        subprocess.run(["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-o", data, sys.executable,
+                        os.path.abspath(__file__), "--child", str(n), str(events), counts_path], env=env, check=True)
+        report = subprocess.run(["perf", "report", "-i", data, "--stdio", "--no-children", "--sort", "symbol"],
+                                capture_output=True, text=True, check=True).stdout
+        with open(counts_path) as fh:
+            counts = json.load(fh)
+    shares = collections.Counter()
+    for line in report.splitlines():
+        m = re.match(r"\s*([\d.]+)%\s+\[\.\]\s+granframe:(\S+)", line)
+        if m:
+            shares[m.group(2)] += float(m.group(1))
+    total = sum(shares.values()) or 1.0
+    return [(name, 100 * s / total) for name, s in shares.most_common()], counts
+
+
+def markdown(n: int, events: int, rows, counts) -> str:
+    import engine
+
+    pairs = max(counts.get("pair", 0), 1)
+    total = sum(counts.values())
+    lines = [BEGIN, f"Generated by `python benchmarks/loop_profile.py --n {n} --events {events}` "
+             f"at {engine.commit()} ({engine.machine()}).", "",
+             f"Elastic disks, N = {n}: {total / pairs:.2f} events per pair collision, "
+             f"{100 * counts.get('cell', 0) / total:.0f} % of the events cell crossings and "
+             f"{100 * counts.get('stale', 0) / total:.0f} % stale predictions. Share of the compiled loop's samples "
+             "(perf, cpu-clock) per function, inlined helpers counted in their callers:", "",
+             "| function | share of the loop's samples |", "| --- | ---: |"]
+    lines += [f"| `{name}` | {share:.1f} % |" for name, share in rows if share >= 0.5]
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        child(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
+        return
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=4096, help="spheres")
+    ap.add_argument("--events", type=int, default=4_000_000, help="events profiled after the melt")
+    ap.add_argument("--markdown", help="replace the profile section of this page (between its markers)")
+    args = ap.parse_args()
+    rows, counts = profile(args.n, args.events)
+    for name, share in rows:
+        print(f"{share:6.1f} %  {name}")
+    print("events in the window:", counts)
+    if args.markdown:
+        text = open(args.markdown).read() if os.path.exists(args.markdown) else f"{BEGIN}\n{END}\n"
+        if BEGIN not in text:
+            text += f"\n{BEGIN}\n{END}\n"
+        head, rest = text.split(BEGIN)
+        _, tail = rest.split(END)
+        with open(args.markdown, "w") as fh:
+            fh.write(head + markdown(args.n, args.events, rows, counts) + tail)
+        print(f"wrote {args.markdown}")
+
+
+if __name__ == "__main__":
+    main()
