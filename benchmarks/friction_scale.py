@@ -4,7 +4,7 @@ Physics as in the paper: VelocityDependentRestitution, RollingKineticFriction (d
 μ_r = 0.0025), walls α = 0.9, β = −0.85; spheres of d = 5 mm in a square box at the area fraction of the paper's
 500 spheres in 0.25 m × 0.25 m (0.157: granframe.box_at_density, L = 0.25 m × √(N/500)); the direct start
 (granframe.direct_initial_state: random placement, Maxwell–Boltzmann velocities at rms 0.4 m/s, spins rolling,
-5 elastic collisions per sphere). The paper's thermalisation (1000 collisions per sphere) costs ~16 times the run
+5 elastic collisions per sphere). The paper's thermalisation (1000 collisions per sphere) costs ~20 times the run
 to rest in CPU time at N = 10⁴ (benchmarks/start_cost.py); the events of both grow as N.
 
 Every (N, seed) runs in a fresh process, so that its peak resident memory is its own; the loops are loaded from
