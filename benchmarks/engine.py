@@ -76,13 +76,15 @@ def row(system, n, counts, wall, cpu, extra=""):
     events = sum(counts.values())
     return {"system": system, "n": n, "events": events, "pairs": counts["pair"], "wall": wall, "cpu": cpu,
             "events/s": events / wall, "pairs/s": counts["pair"] / wall, "ns/event": 1e9 * wall / events,
+            "events/s CPU": events / cpu, "pairs/s CPU": counts["pair"] / cpu,
             "events/pair": events / max(counts["pair"], 1), "crossings": counts["cell"] / events,
             "stale": counts["stale"] / events, "extra": extra}
 
 
 def median_row(rows):
     out = dict(rows[0])
-    for key in ("wall", "cpu", "events/s", "pairs/s", "ns/event", "events/pair", "crossings", "stale"):
+    for key in ("wall", "cpu", "events/s", "pairs/s", "events/s CPU", "pairs/s CPU", "ns/event", "events/pair",
+                "crossings", "stale"):
         out[key] = statistics.median(r[key] for r in rows)
     out["runs"] = len(rows)
     return out
@@ -90,6 +92,7 @@ def median_row(rows):
 
 def print_row(r):
     print(f"{r['system']:15s} N={r['n']:>8d}  events/s={r['events/s']:9.3e}  pairs/s={r['pairs/s']:9.3e}  "
+          f"CPU: events/s={r['events/s CPU']:9.3e}  pairs/s={r['pairs/s CPU']:9.3e}  "
           f"ns/event={r['ns/event']:6.0f}  ev/pair={r['events/pair']:5.2f}  crossings={r['crossings']:.2f}  "
           f"stale={r['stale']:.3f}  wall={r['wall']:.3f} s  cpu={r['cpu']:.3f} s  {r['extra']}", flush=True)
 
@@ -123,38 +126,47 @@ def bench_friction(n, repeats):
 
 
 STARTUP = """
-import time
+import sys, time
 t0 = time.perf_counter()
 import granframe as gf
 t1 = time.perf_counter()
 st = gf.lattice_state(50, seed=1)
-sim = gf.Simulation(st, gf.VelocityDependentRestitution(), gf.RollingKineticFriction(),
-                    gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
+if sys.argv[1] == "paper":
+    physics = gf.VelocityDependentRestitution(), gf.RollingKineticFriction()
+else:  # another composition: what one more costs once the shared kernels are cached
+    physics = gf.ConstantRestitution(0.9, -0.5), gf.RollingFriction()
+sim = gf.Simulation(st, *physics, gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
 sim.run(max_events=100)
 print(t1 - t0, time.perf_counter() - t1)
 """
 
 
 def bench_startup(repeats):
-    """(cold compile s, cached process start s, import s): medians of fresh processes."""
-    def once(env):
+    """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
+    caches, one more composition compiled once the shared kernels are cached, a process that loads
+    everything from the cache; and the import time (wall s) of that last process."""
+    def once(env, composition):
         w = time.perf_counter()
-        out = subprocess.run([sys.executable, "-c", STARTUP], env=env, capture_output=True, text=True, check=True)
-        imp, build = map(float, out.stdout.split())
-        return time.perf_counter() - w, imp, build
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        out = subprocess.run([sys.executable, "-c", STARTUP, composition], env=env, capture_output=True, text=True,
+                             check=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+        return time.perf_counter() - w, cpu, float(out.stdout.split()[0])
 
-    colds, warms = [], []
+    colds, more, warms = [], [], []
     for _ in range(max(1, repeats // 2)):
         with tempfile.TemporaryDirectory() as tmp:
             env = dict(os.environ, GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"), NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
-            colds.append(once(env))
-            warms += [once(env) for _ in range(repeats)]
-    cold = statistics.median(c[0] for c in colds)
-    warm = statistics.median(w[0] for w in warms)
-    imp = statistics.median(w[1] for w in warms)
-    print(f"start-up: cold process (compile) {cold:.1f} s, cached process {warm:.2f} s (import {imp:.2f} s)",
+            colds.append(once(env, "paper"))
+            more.append(once(env, "other"))
+            warms += [once(env, "paper") for _ in range(repeats)]
+    med = [tuple(statistics.median(x[k] for x in runs) for k in range(2)) for runs in (colds, more, warms)]
+    imp = statistics.median(w[2] for w in warms)
+    print(f"start-up (wall s, CPU s): cold process {med[0][0]:.1f}, {med[0][1]:.1f}; one more composition "
+          f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s)",
           flush=True)
-    return cold, warm, imp
+    return med[0], med[1], med[2], imp
 
 
 def machine() -> str:
@@ -178,8 +190,8 @@ def commit() -> str:
 
 
 def markdown(rows, startup, load, path, args):
-    fmt = "| {system} | {n} | {events/s:.3g} | {pairs/s:.3g} | {ns/event:.0f} | {events/pair:.2f} | {crossings:.2f} " \
-          "| {stale:.3f} | {wall:.2f} | {cpu:.2f} |"
+    fmt = "| {system} | {n} | {events/s:.3g} | {pairs/s:.3g} | {events/s CPU:.3g} | {pairs/s CPU:.3g} " \
+          "| {ns/event:.0f} | {events/pair:.2f} | {crossings:.2f} | {stale:.3f} | {wall:.2f} | {cpu:.2f} |"
     lines = [
         "# Performance of the engine",
         "",
@@ -191,23 +203,31 @@ def markdown(rows, startup, load, path, args):
         "melted for 20 N events, medians of the measurement windows. Paper friction: the paper's physics at its "
         f"area fraction {PAPER_PHI:.3f} (the box grows with N), thermalised start (about 1000 elastic collisions per "
         "sphere, not timed in the rates), run to rest; medians over seeds. *Events* include cell crossings and "
-        "discarded (stale) predictions; *pair collisions* count only those. Rates use wall-clock time.",
+        "discarded (stale) predictions; *pair collisions* count only those. Rates are per second of wall clock and, "
+        "beside them, per second of the process's CPU time (the machine is shared: when the load average exceeds "
+        "its cores, the wall-clock rates measure the sharing, the CPU-time rates the code).",
         "",
-        "| system | N | events/s | pair collisions/s | ns/event | events/collision | crossings | stale | wall s "
-        "| CPU s |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| system | N | events/s | pair collisions/s | events/s (CPU) | pair collisions/s (CPU) | ns/event "
+        "| events/collision | crossings | stale | wall s | CPU s |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     lines += [fmt.format(**r) for r in rows]
     if any(r["system"] == "paper friction" for r in rows):
         lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
                                                           if r["system"] == "paper friction") + "."]
     if startup:
-        cold, warm, imp = startup
-        lines += ["", f"Start-up (fresh processes, the paper's composition): cold compile with empty caches "
-                      f"{cold:.1f} s; a later process that loads everything from the cache {warm:.2f} s in all, of "
-                      f"which `import granframe` is {imp:.2f} s."]
+        cold, more, warm, imp = startup
+        lines += ["", f"Start-up (fresh processes; wall s, CPU s): the paper's composition compiled with empty caches "
+                      f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
+                      f"composition, the shared kernels cached, {more[0]:.1f} s, {more[1]:.1f} s; a process that loads "
+                      f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` is "
+                      f"{imp:.2f} s."]
     lines += ["", "## Against the targets (issue 8)", "",
               "| target | measured | met? |", "| --- | --- | --- |"]
+    def verdict(value, want, at_most=False):
+        ok = value <= want if at_most else value >= want
+        return "yes" if ok else f"no: {100 * abs(1 - value / want):.0f} % {'over' if at_most else 'short'}"
+
     for (system, n), want in TARGETS.items():
         got = next((r for r in rows if r["system"] == system and r["n"] == n), None)
         key = "pairs/s" if system == "elastic disks" else "events/s"
@@ -215,13 +235,14 @@ def markdown(rows, startup, load, path, args):
         if got is None:
             lines.append(f"| {system}, N = {n}: ≥ {want:.2g} {what} | not measured in this run | – |")
         else:
-            ratio = got[key] / want
-            verdict = "yes" if ratio >= 1 else f"no: {100 * (1 - ratio):.0f} % short"
-            lines.append(f"| {system}, N = {n}: ≥ {want:.2g} {what} | {got[key]:.3g} | {verdict} |")
+            lines.append(f"| {system}, N = {n}: ≥ {want:.2g} {what} | wall {got[key]:.3g}; CPU {got[key + ' CPU']:.3g} "
+                         f"| wall {verdict(got[key], want)}; CPU {verdict(got[key + ' CPU'], want)} |")
     if startup:
-        lines.append(f"| cold compile ≤ 10 s per composition | {startup[0]:.1f} s | "
-                     f"{'yes' if startup[0] <= 10 else 'no'} |")
-        lines.append(f"| cached process start ≤ 0.5 s | {startup[1]:.2f} s | {'yes' if startup[1] <= 0.5 else 'no'} |")
+        lines.append(f"| compile ≤ 10 s per composition | first {cold[0]:.1f} s wall, {cold[1]:.1f} s CPU; one more "
+                     f"{more[0]:.1f} s wall, {more[1]:.1f} s CPU | first: {verdict(cold[0], 10, True)}; one more: "
+                     f"{verdict(more[0], 10, True)} (wall) |")
+        lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU | wall "
+                     f"{verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)} |")
     extra = os.path.join(ROOT, "benchmarks", "performance-notes.md")  # the page's prose and profile
     if os.path.exists(extra):
         lines += ["", open(extra).read().strip()]

@@ -142,8 +142,9 @@ def main():
             text += f"\n{BEGIN}\n{END}\n"
         head, rest = text.split(BEGIN)
         _, tail = rest.split(END)
+        text = head + markdown(args.n, args.events, rows, counts) + tail  # before the page is opened: a clean tree
         with open(args.markdown, "w") as fh:
-            fh.write(head + markdown(args.n, args.events, rows, counts) + tail)
+            fh.write(text)
         print(f"wrote {args.markdown}")
 
 
