@@ -162,3 +162,30 @@ def test_measure_collision_losses_books_the_ledger():
                           gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
     again.run(until=0.5, until_rest=True)
     np.testing.assert_array_equal(again.state.positions, sim.state.positions)
+
+
+@pytest.mark.parametrize("mode", ["stop", "slide"])
+def test_measure_collision_losses_flags_a_sustained_wall_contact(mode):
+    """One sphere creeping into the wall x = 0 while kinetic friction presses it there (its slip points away
+    from the wall): its one wall event is a sustained contact under either wall rule, and the energy booked
+    for it is the rule's: the whole kinetic energy (stop) or ½ m (v·n)² + ½ I (ω·t̂)² (slide), from the state
+    just before the contact computed here independently of the engine's wall kernels."""
+    a, mu_k = 0.0025, 0.232
+    v0, spin0 = np.array([-1e-7, 0.03]), np.array([0.01, -0.2]) / a  # a ω_y < 0: slips away from the wall
+    state = gf.State([[a + 1e-12, 0.015]], [v0], [spin0], radius=a)
+    walls = gf.Walls((0.05, 0.05), rule=gf.ConstantRestitution(0.9, -0.85, sustained_wall=mode))
+    sim = gf.Simulation(state, gf.ConstantRestitution(0.9, -0.85), gf.RollingKineticFriction(mu_k=mu_k), walls)
+    rec = A.measure_collision_losses(sim, until_rest=True)
+    assert rec["kind"].tolist() == [1] and rec["sustained"].tolist() == [True] and not rec["binary"][0]
+    # the slip decelerates v and ω at constant rates up to the contact (substrate closed forms)
+    m, inertia, g = state.mass[0], state.inertia[0], 9.80665
+    u = v0 - a * np.array([spin0[1], -spin0[0]])
+    uhat = u / np.hypot(*u)
+    t = rec["time"][0]
+    v = v0 - mu_k * g * uhat * t
+    w = spin0 + mu_k * g / (inertia / (m * a)) * np.array([-uhat[1], uhat[0]]) * t
+    if mode == "stop":
+        expected = 0.5 * m * v @ v + 0.5 * inertia * w @ w
+    else:  # n = +x̂, t̂ = ẑ × n = +ŷ
+        expected = 0.5 * m * v[0] ** 2 + 0.5 * inertia * w[1] ** 2
+    assert rec["e_before"][0] - rec["e_after"][0] == pytest.approx(expected, rel=1e-6)

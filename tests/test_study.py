@@ -1,5 +1,6 @@
 """granframe.paper.study: the sensitivity study's settings, its sweep file, the observables read from a run
-file, and the joint search for the setting closest to the paper. Cost: ~20 s (one short run of 60 spheres)."""
+file, the sustained contacts counted in a stepped run, the wall rules' accumulation verdicts, and the joint
+search for the setting closest to the paper. Cost: ~25 s (two short runs of 40-60 spheres)."""
 
 import math
 
@@ -19,6 +20,10 @@ def points():
     return S.variants(0.77)
 
 
+def slide_label(points):
+    return next(p.label for p in points if p.axis == S.WALL_RULE_AXIS)
+
+
 def test_every_setting_is_a_valid_config_of_the_sweep(points):
     """The sweep file round-trips through TOML and the sweep validates every run's config."""
     data = parse_toml(S.sweep_toml(S.sweep_data(points, seeds=(1, 2), sizes=(500, 1600))), "study")
@@ -34,8 +39,12 @@ def test_every_setting_is_a_valid_config_of_the_sweep(points):
     t_small = by_label[f"{base.collision.t_contact / 10:g} s (pairs and walls)"]
     assert t_small.collision.t_contact == t_small.boundary.wall_rule.t_contact == base.collision.t_contact / 10
     assert by_label["(5/7) μ_r g"].substrate.rolling_law == "force"
+    slide = by_label["slides along the wall (sustained_wall = slide)"]
+    assert slide.boundary.wall_rule.sustained_wall == "slide" and base.boundary.wall_rule.sustained_wall == "stop"
+    assert slide.collision == base.collision  # only the wall rule changes
     assert {p.axis for p in points} >= {"start", "rolling law", "e0", "v0", "β0", "Walton μ", "walls",
-                                        "thermalisation", "μ_k", "t_contact"}
+                                        "thermalisation", "μ_k", "t_contact", S.WALL_RULE_AXIS}
+    assert [p.label for p in S.wall_rules(points)] == [points[0].label, slide_label(points)]
     assert all(len([p for p in points if p.axis == a]) >= 1 for a in {p.axis for p in points})
 
 
@@ -109,3 +118,50 @@ def test_closest_setting_combines_the_variants_that_reach_the_paper():
     verdicts = SR.verdicts(rows, "a", "a1")
     assert verdicts["C10a"]["verdict"] == C.REPRODUCED and verdicts["C10b"]["verdict"] != C.REPRODUCED
     assert np.isfinite(verdicts["C10a"]["std"])
+
+
+def test_sustained_contacts_are_counted_in_a_stepped_run(tmp_path):
+    """_count_sustained steps a small pressed packing (friction, walls, long t_contact) to rest: its counts are
+    those of measure_collision_losses and the energy they remove lies between 0 and E0 (t_contact = 10 ms:
+    sustained contacts at walls as well as between pairs)."""
+    cfg = {"seed": 1, "particles": {"n": 60, "initial": {"kind": "paper", "collisions_per_particle": 20}},
+           "collision": {"type": "velocity_dependent", "t_contact": 1e-2},
+           "boundary": {"type": "walls", "size": [0.06, 0.06],
+                        "rule": {"type": "constant", "alpha": 0.9, "beta": -0.85, "t_contact": 1e-2}},
+           "run": {"until_rest": True}}
+    from granframe.config import to_toml
+    from granframe.paper.appendix import measure_collision_losses
+    from granframe.workflow import build_state
+
+    name, got = S._count_sustained(("small", to_toml(gf.load_config(cfg))))
+    assert name == "small" and got["stop"] in ("all_rest", "energy")
+    assert got["sustained_wall"] > 0 and got["sustained_pair"] > 0
+    assert 0 < got["sustained_wall_energy"] + got["sustained_pair_energy"] < got["e0"]
+    c = gf.load_config(cfg)
+    rec = measure_collision_losses(gf.Simulation.from_config(c, build_state(c)), until_rest=True)
+    for kind, label in ((0, "pair"), (1, "wall")):
+        assert got[f"sustained_{label}"] == int(np.sum(rec["sustained"] & (rec["kind"] == kind)))
+
+
+def test_accumulation_verdicts_per_wall_rule(points):
+    """C1 (friction part) and C13 per wall rule from the rows; a size missing leaves C13 undecided."""
+    rules = S.wall_rules(points)
+    rows = []
+    for v, final in ((rules[0], 0.6), (rules[1], 0.95)):
+        for n in SR.ACCUMULATION_SIZES:
+            for seed in (1, 2):
+                rows.append({"axis": v.axis, "label": v.label, "seed": seed, "n": n, "final_d": final,
+                             "t_rest": 3.0})
+    counts = {(v.axis, v.label, seed): {"e0": 0.1, "sustained_pair": 2, "sustained_wall": 5,
+                                        "sustained_pair_energy": 0.001, "sustained_wall_energy": 0.004}
+              for v in rules for seed in (1, 2)}
+    SR.add_sustained(rows, counts)
+    r500 = next(r for r in rows if r["n"] == 500)
+    assert r500["sustained_wall"] == 5 and r500["sustained_energy"] == pytest.approx(0.05)
+    assert "sustained_wall" not in next(r for r in rows if r["n"] == 50)
+    acc = SR.accumulation(rows, rules)
+    assert (acc[rules[0].label]["C1"], acc[rules[0].label]["C13"]) == (C.REPRODUCED, C.REPRODUCED)
+    assert (acc[rules[1].label]["C1"], acc[rules[1].label]["C13"]) == (C.NOT_REPRODUCED, C.NOT_REPRODUCED)
+    assert acc[rules[0].label]["sustained"]["sustained_wall"][0] == 5
+    rows = [r for r in rows if r["n"] != 50]
+    assert SR.accumulation(rows, rules)[rules[0].label]["C13"] == C.NOT_DECIDED

@@ -276,7 +276,9 @@ def measure_collision_losses(sim, until=None, until_rest=True, max_events=None) 
     colliding sphere(s) just before and just after it (J), the energy the ensuing slip removes if it
     runs to completion, Σ m|u'|²/(2(1 + m a²/I)) (J), whether all colliders rolled before the impact,
     whether the rule treated it as a sustained contact ("sustained": a pair left with equal v and a ω —
-    a rigid doublet — or a sphere left at rest at a wall), and whether it was an isolated binary impact
+    a rigid doublet —, a sphere left at rest at a wall, or one left moving along the wall with no velocity
+    into it — ``sustained_wall = "slide"``; with α_w = 0 every wall collision leaves v·n = 0 and counts
+    as one), and whether it was an isolated binary impact
     ("binary": not sustained, no other event at the same instant, and no collider collided less than
     the rule's ``t_contact`` before). Events at the same instant as a collision (the engine resolving a
     multi-body contact) are processed together and not recorded one by one.
@@ -331,6 +333,16 @@ def measure_collision_losses(sim, until=None, until_rest=True, max_events=None) 
             "binary": arr[:, 7].astype(bool), "stop": stop}
 
 
+def _slides_along_wall(row, size, touching=1e-6):
+    """True if the sphere of table row ``row`` touches a wall of the box [0, Lx] × [0, Ly] (gap below
+    ``touching`` radii) and has no velocity component normal to it (exactly: the sliding rule removes it)."""
+    x, y, a = row[L.X], row[L.Y], row[L.RADIUS]
+    lx, ly = size
+    gaps = np.array([x - a, lx - x - a, y - a, ly - y - a])
+    normal_speed = np.array([row[L.VX], row[L.VX], row[L.VY], row[L.VY]])
+    return bool(np.any((gaps <= touching * a) & (normal_speed == 0.0)))
+
+
 def _collision_row(sim, kind, spheres, phase, booked):
     """(time, kind, E before, E after, slip loss, rolled before, sustained) of the collision that just
     happened; updates ``phase`` and ``booked`` (the collision ledger channels so far, J)."""
@@ -349,7 +361,7 @@ def _collision_row(sim, kind, spheres, phase, booked):
         w = P[:, L.RADIUS, None] * P[:, L.WX : L.WY + 1]
         sustained = bool(np.array_equal(P[0, L.VX : L.VY + 1], P[1, L.VX : L.VY + 1]) and np.array_equal(w[0], w[1]))
     else:
-        sustained = not np.any(P[0, [L.VX, L.VY, L.WX, L.WY]])
+        sustained = not np.any(P[0, [L.VX, L.VY, L.WX, L.WY]]) or _slides_along_wall(P[0], sim.boundary.size)
     rolled = bool(np.all(phase[spheres] == L.ROLL))
     phase[spheres] = state.phase[spheres]
     return (sim.time, 0 if kind == "pair" else 1, e_after + lost, e_after, slip, rolled, sustained)

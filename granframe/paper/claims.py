@@ -100,7 +100,8 @@ RUN_AVERAGE = Tolerance(absolute=0.02, why="a run average printed to three decim
 CLAIMS = (
     Claim("C1", "5, 3, 12, 13", "With friction and walls the spheres accumulate at walls and corners: 6 d_average/L "
           "ends well below 1 and below the frictionless run; without friction it stays near 1.", M.wall_accumulation,
-          "friction final 6d/L < 0.8 and < the frictionless final; frictionless within 1 ± 0.1 at all times"),
+          f"friction final 6d/L < {M.C1_LIMIT:g} and < the frictionless final; frictionless within 1 ± 0.1 at all "
+          "times"),
     Claim("C2", "8, 10", "n_slip is largest at t ≈ {paper} {unit}.", M.slip_peak_time, "within a factor 2",
           0.06, "s", TEXT_TIME),
     Claim("C3", "11, 8", "The maximum of −dE/dt coincides with the maximum of n_slip (ratio of the two times "
@@ -138,7 +139,8 @@ CLAIMS = (
           "barely change.", M.walls_barely_matter, "max |ΔE/E0| ≤ 0.1 and max |Δn|/N ≤ 0.1 (periodic − walls)",
           needs=((1600,), (1600,))),
     Claim("C13", "4, S1", "Accumulation at the walls is seen for every system size (50–1600).",
-          M.accumulation_all_sizes, "final 6d/L < 0.9 for every N", needs=((50, 100, 200, 500, 1000, 1600), ())),
+          M.accumulation_all_sizes, f"final 6d/L < {M.C13_LIMIT:g} for every N",
+          needs=((50, 100, 200, 500, 1000, 1600), ())),
     Claim("C14a", "6", f"The longest arrow of the coarse-grained velocity field at {FIG6_TIMES[1]:g} s is "
           "{paper} {unit}.", M.field_arrow(FIG6_TIMES[1]), "within a factor 2", 0.082, "m/s", ARROW),
     Claim("C14b", "6", f"The longest arrow of the coarse-grained velocity field at {FIG6_TIMES[2]:g} s is "

@@ -23,6 +23,10 @@ from .scenarios import load_scenario
 
 #: clusters: spheres whose centres are at most (1 + CLUSTER_DELTA) contact distances apart are bonded
 CLUSTER_DELTA = 0.1
+#: C1: the final 6 d_average/L with friction ends below this ("well below 1")
+C1_LIMIT = 0.8
+#: C13: the final 6 d_average/L of every size ends below this (accumulation at the walls)
+C13_LIMIT = 0.9
 
 
 @attrs.frozen
@@ -73,7 +77,7 @@ def wall_accumulation(ctx, claim) -> Measured:
     text = (f"final 6d/L: friction {d_final.mean():.3f} ± {d_final.std():.3f}; no friction {d_nofric.mean():.3f} ± "
             f"{d_nofric.std():.3f}; max |mean − 1| without friction {dev:.3f}"
             + collapse_note(select(ctx.results, "walls_friction", 500, only_completed=False)))
-    return Measured(None, 0.0, text, bool(d_final.mean() < 0.8 and d_final.mean() < d_nofric.mean() and dev < 0.1))
+    return Measured(None, 0.0, text, bool(d_final.mean() < C1_LIMIT and d_final.mean() < d_nofric.mean() and dev < 0.1))
 
 
 def accumulation_all_sizes(ctx, claim) -> Measured:
@@ -87,7 +91,7 @@ def accumulation_all_sizes(ctx, claim) -> Measured:
         peaks[n] = (float(rs[0]["times"][int(np.nanargmax(m))]), float(np.nanmax(m)))
     text = ("final 6d/L: " + ", ".join(f"N = {n}: {finals[n]:.2f}" for n in sizes) + "; n_slip/N peak (time): "
             + ", ".join(f"{peaks[n][1]:.2f} ({peaks[n][0]:.2g} s)" for n in sizes))
-    return Measured(None, 0.0, text, all(v < 0.9 for v in finals.values()))
+    return Measured(None, 0.0, text, all(v < C13_LIMIT for v in finals.values()))
 
 
 def flow_onset(ctx, claim) -> Measured:
@@ -201,8 +205,11 @@ def rate_peak_at_slip_peak(ctx, claim) -> Measured:
     t_rate = float(rate_t[int(np.nanargmax(rate_mean))])
     win = slip_window(main)
     ratio = t_rate / t_peak
+    top = rate_t[rate_mean >= 0.8 * np.nanmax(rate_mean)]
+    at_peak = float(np.interp(t_peak, rate_t, rate_mean) / np.nanmax(rate_mean))
     text = (f"max of the seed-mean −d⟨e⟩/dt at t = {t_rate:.3g} s, of the seed-mean n_slip at {t_peak:.3g} s "
-            f"(ratio {ratio:.2f}); window n_slip > n_roll [{win[0]:.3g}, {win[1]:.3g}] s")
+            f"(ratio {ratio:.2f}); −d⟨e⟩/dt within 20 % of its maximum from {top.min():.3g} to {top.max():.3g} s, "
+            f"at the n_slip peak {at_peak:.2f} of it; window n_slip > n_roll [{win[0]:.3g}, {win[1]:.3g}] s")
     return Measured(ratio, 0.0, text, bool(win[0] <= t_rate <= win[1]))
 
 

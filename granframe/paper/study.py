@@ -3,12 +3,15 @@
 Each *axis* is one open choice of the paper's scenario 1 (walls, friction, velocity-dependent
 restitution; :mod:`granframe.paper.scenarios`): the start calibration and energy, the rolling law,
 the parameters of the velocity-dependent restitution, the wall rule and its α_w/β_w, the
-thermalisation length, μ_k ± 20 %, t_contact and the sustained-contact rule. Every *variant* changes
-one choice and leaves the others at the scenario's values; each is run for N = 500, 1000 and 1600 and
-``SEEDS`` seeds through granframe's own sweep (:func:`granframe.workflow.run_sweep`, Dask), so the
-study is resumable: running it again skips the finished runs. The observables of every run are
-summarised (:mod:`granframe.paper.study_results`) into a table, a tornado figure per observable and
-a search for the setting closest to the paper's numbers, which is then run as well.
+thermalisation length, μ_k ± 20 %, t_contact and the sustained wall contact (a pressed sphere stops
+or slides along the wall). Every *variant* changes one choice and leaves the others at the scenario's
+values; each is run for N = 500, 1000 and 1600 and ``SEEDS`` seeds through granframe's own sweep
+(:func:`granframe.workflow.run_sweep`, Dask), so the study is resumable: running it again skips the
+finished runs. The two wall rules are also run for the small sizes of the paper's Fig. 4 (C13), and
+every setting's N = 500 runs are stepped event by event once more to count the sustained contacts
+and the energy they remove. The observables of every run are summarised
+(:mod:`granframe.paper.study_results`) into a table, a tornado figure per observable and a search
+for the setting closest to the paper's numbers, which is then run as well.
 
 SI units; the raw run files (H5MD) go to ``runs`` (not committed), the summary to ``out``.
 """
@@ -32,10 +35,9 @@ SIZES = (500, 1000, 1600)  #: N = 500: every observable; 1000 and 1600: time to 
 FRAME_EVERY = 0.02  #: s between frames of the N = 500 runs (Fig. 6 at 1.18 and 2.56 s lies on this grid)
 SAMPLE_EVERY = 1e-3  #: s between observable samples (phase counts, energies)
 BYTES_PER_RUN = {500: 12e6, 1000: 4e6, 1600: 6e6}  #: upper estimates of the run files, for the disk check
-#: name of the wall-rule option that lets a sphere pressed against a wall keep its motion along it; the
-#: axis is run once a built-in wall rule has it (issue 9: being added to the physics by the lead)
-WALL_SLIDE_FIELD = "sustained_wall"
-WALL_SLIDE_VALUE = "slide"
+WALL_RULE_AXIS = "sustained wall contact"  #: the axis of the wall rule's sustained contacts
+WALL_RULE_SIZES = (50, 100, 200)  #: the further sizes of Fig. 4 (C13) at which both wall rules are run
+SUSTAINED_SIZE = 500  #: N of the runs stepped event by event to count sustained contacts
 
 
 @attrs.frozen
@@ -97,11 +99,9 @@ def variants(rms_500: float) -> list[Variant]:
                 {"collision.t_contact": rule.t_contact / 10, "boundary.rule.t_contact": rule.t_contact / 10}),
         Variant("t_contact", f"{rule.t_contact * 10:g} s (pairs and walls)",
                 {"collision.t_contact": rule.t_contact * 10, "boundary.rule.t_contact": rule.t_contact * 10}),
+        Variant(WALL_RULE_AXIS, "slides along the wall (sustained_wall = slide)",
+                {"boundary.rule.sustained_wall": "slide"}),
     ]
-    if wall_slide_available():
-        out.append(Variant("sustained wall contact", "keeps its motion along the wall",
-                           {"collision." + WALL_SLIDE_FIELD: WALL_SLIDE_VALUE,
-                            "boundary.rule." + WALL_SLIDE_FIELD: WALL_SLIDE_VALUE}))
     return out
 
 
@@ -114,11 +114,9 @@ def combine(overrides: list[dict]) -> dict:
     return dict(sorted(merged.items(), key=lambda kv: kv[0] != "boundary.rule"))
 
 
-def wall_slide_available() -> bool:
-    """True once the built-in collision rules have the wall-slide option (:data:`WALL_SLIDE_FIELD`)."""
-    from ..physics.collision import ConstantRestitution, VelocityDependentRestitution
-
-    return all(WALL_SLIDE_FIELD in attrs.fields_dict(c) for c in (ConstantRestitution, VelocityDependentRestitution))
+def wall_rules(points: list[Variant]) -> list[Variant]:
+    """The scenario (a pressed sphere stops at the wall) and the wall-rule variant(s) among ``points``."""
+    return [points[0]] + [p for p in points if p.axis == WALL_RULE_AXIS]
 
 
 def calibrated_rms(n: int = 500, seeds=SEEDS) -> float:
@@ -131,6 +129,57 @@ def calibrated_rms(n: int = 500, seeds=SEEDS) -> float:
         s = build_state(load_config(override(data, n=n, seed=seed)))
         speeds.append(math.sqrt(float(np.mean(np.sum(s.velocities**2, axis=1)))))
     return float(np.mean(speeds))
+
+
+def _count_sustained(task) -> tuple[str, dict]:
+    """Run one config (name, TOML text) stepped event by event to its end: sustained pair and wall contacts
+    and the energy (J) they removed (:func:`granframe.paper.appendix.measure_collision_losses`)."""
+    from ..config import parse_toml
+    from ..simulation import Simulation
+    from ..workflow import build_state
+    from .appendix import measure_collision_losses
+
+    name, text = task
+    t0 = time.process_time()
+    cfg = load_config(parse_toml(text, name))
+    sim = Simulation.from_config(cfg, build_state(cfg))
+    losses = measure_collision_losses(sim, until=cfg.run.until, until_rest=cfg.run.until_rest)
+    out = {"e0": sim.initial_energy, "t_end": sim.time, "stop": losses["stop"]}
+    for kind, label in ((0, "pair"), (1, "wall")):
+        sel = losses["sustained"] & (losses["kind"] == kind)
+        out[f"sustained_{label}"] = int(sel.sum())
+        out[f"sustained_{label}_energy"] = float(np.sum(losses["e_before"][sel] - losses["e_after"][sel]))
+    out["cpu"] = time.process_time() - t0
+    return name, out
+
+
+def count_sustained(points: list[Variant], runs: Path, workers: int = 2, log=print, seeds=SEEDS) -> dict:
+    """Sustained contacts per run of every setting at N = SUSTAINED_SIZE, {(axis, label, seed): counts}:
+    each run is stepped event by event (the engine does not count them) and cached as
+    ``runs/sustained/<run>.json``, so a resumed study counts each run once."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..config import parse_toml
+    from ..workflow import expand
+
+    folder = Path(runs) / "sustained"
+    folder.mkdir(parents=True, exist_ok=True)
+    specs = expand(parse_toml(sweep_toml(sweep_data(points, seeds, (SUSTAINED_SIZE,))), "sustained"))
+    todo = [(s.name, s.config_text) for s in specs if not (folder / f"{s.name}.json").exists()]
+    t0 = time.perf_counter()
+    if todo:
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            for name, counts in pool.map(_count_sustained, todo):
+                (folder / f"{name}.json").write_text(json.dumps(counts))
+    log(f"[study] sustained contacts: {len(todo)} runs stepped event by event, {len(specs) - len(todo)} already "
+        f"counted, {time.perf_counter() - t0:.0f} s wall")
+    out = {}
+    for s in specs:
+        v = points[s.point]
+        out[(v.axis, v.label, s.seed)] = json.loads((folder / f"{s.name}.json").read_text())
+    return out
 
 
 def sweep_data(points: list[Variant], seeds=SEEDS, sizes=SIZES) -> dict:
@@ -219,23 +268,28 @@ def run(points: list[Variant], runs: Path, workers: int = 2, log=print, name: st
     return json.loads((folder / "runs" / "sweep.json").read_text())
 
 
-def main(out, runs=None, workers: int = 2, log=print) -> dict:
-    """The whole study: the variants, their summary, the closest setting (run as well), into ``out``."""
+def main(out, runs=None, workers: int = 2, log=print, seeds=SEEDS, sizes=SIZES, axes=None) -> dict:
+    """The whole study: the variants, their summary, the closest setting (run as well), into ``out``.
+    ``seeds``, ``sizes`` and ``axes`` (a set of axis names, None: all) reduce it, for a trial."""
     from . import study_results as SR
 
     out = Path(out)
     runs = Path(runs) if runs is not None else Path(".granframe-study")
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    rms_500 = calibrated_rms()
-    points = variants(rms_500)
-    manifest = run(points, runs, workers, log)
+    rms_500 = calibrated_rms(seeds=seeds)
+    points = [p for k, p in enumerate(variants(rms_500)) if k == 0 or axes is None or p.axis in axes]
+    manifest = run(points, runs, workers, log, seeds=seeds, sizes=sizes)
     rows = SR.summarise(runs / "study" / "runs", manifest, points, log)
+    rules = wall_rules(points)
+    manifest = run(rules, runs, workers, log, name="wall_rule", seeds=seeds, sizes=WALL_RULE_SIZES)
+    rows += SR.summarise(runs / "wall_rule" / "runs", manifest, rules, log)
+    SR.add_sustained(rows, count_sustained(points, runs, workers, log, seeds=seeds))
     closest = SR.closest_settings(rows, points)
     best = closest["all"]["variants"]
     combined = Variant("closest setting", "; ".join(f"{v.axis}: {v.label}" for v in best),
                        combine([v.overrides for v in best]))
-    manifest2 = run([combined], runs, workers, log, name="closest")
+    manifest2 = run([combined], runs, workers, log, name="closest", seeds=seeds, sizes=sizes)
     rows += SR.summarise(runs / "closest" / "runs", manifest2, [combined], log)
     wall = time.perf_counter() - t0
     return SR.write(out, rows, points, closest, combined, rms_500, wall, log)

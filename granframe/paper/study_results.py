@@ -40,20 +40,20 @@ OBSERVABLES = (
     ("arrow_1", 500, f"Fig. 6 arrow at {FIG6_TIMES[1]:g} s", "m/s", "C14a"),
     ("arrow_2", 500, f"Fig. 6 arrow at {FIG6_TIMES[2]:g} s", "m/s", "C14b"),
     ("wall_pair", 500, "wall / pair loss per collision", "", None),
-    ("sustained", 500, "sustained contacts per run", "", None),
+    ("sustained_wall", 500, "sustained wall contacts per run", "", None),
+    ("sustained_pair", 500, "doublets (sustained pair contacts) per run", "", None),
     ("sustained_energy", 500, "energy of sustained contacts / E0", "", None),
     ("collapse", 1600, "inelastic collapses (of the seeds), N = 1600", "", None),
 )
 #: what :func:`observe` returns (a cached summary without one of these is recomputed)
 OBSERVED = {"n", "t_rest", "final_d", "e0", "rms0", "slip_peak", "rate_curve", "events", "window_end", "arrow_1",
-            "arrow_2", "wall_pair", "sustained", "sustained_energy"}
+            "arrow_2", "wall_pair"}
 #: targets of the joint search: every observable with a paper value, and the pair the issue asks about
 TARGETS = {"all": [o for o in OBSERVABLES if o[4]],
            "t_rest and Fig. 6": [o for o in OBSERVABLES if o[4] in ("C10a", "C10b", "C14a", "C14b")]}
 CLAIMS = {c.id: c for c in C.CLAIMS}
-#: event and ledger columns of sustained contacts, read if the engine records them (issue 9: asked of the lead)
-SUSTAINED_EVENTS = ("events/pair_sustained", "events/wall_sustained")
-SUSTAINED_ENERGY = ("energy/pair_sustained", "energy/wall_sustained")
+#: sizes of the accumulation question (C1 at N = 500, C13 over all of them)
+ACCUMULATION_SIZES = (50, 100, 200, 500, 1000, 1600)
 
 
 #: s, the logarithmic grid (10 points per decade) on which each run's −d⟨e⟩/dt is taken; a setting's
@@ -102,9 +102,46 @@ def observe(path) -> dict:
     pair_e, wall_e = obs["energy/pair_collisions"][-1], obs["energy/wall_collisions"][-1]
     pairs, walls = obs["events/pair"][-1], obs["events/wall"][-1]
     out["wall_pair"] = float((wall_e / walls) / (pair_e / (2 * pairs))) if pairs and walls and pair_e else float("nan")
-    have = all(k in obs for k in SUSTAINED_EVENTS + SUSTAINED_ENERGY)
-    out["sustained"] = float(sum(obs[k][-1] for k in SUSTAINED_EVENTS)) if have else float("nan")
-    out["sustained_energy"] = float(sum(obs[k][-1] for k in SUSTAINED_ENERGY)) / out["e0"] if have else float("nan")
+    return out
+
+
+def add_sustained(rows, counts) -> None:
+    """Put the sustained-contact counts of :func:`granframe.paper.study.count_sustained` ({(axis, label,
+    seed): counts}) into the rows of the same setting and seed at N = SUSTAINED_SIZE: contacts per run and
+    the energy they removed as a fraction of E0 (pairs and walls apart and together)."""
+    from .study import SUSTAINED_SIZE
+
+    for r in rows:
+        c = counts.get((r["axis"], r["label"], r["seed"]))
+        if c is None or r["n"] != SUSTAINED_SIZE:
+            continue
+        for kind in ("pair", "wall"):
+            r[f"sustained_{kind}"] = float(c[f"sustained_{kind}"])
+            r[f"sustained_{kind}_energy"] = c[f"sustained_{kind}_energy"] / c["e0"]
+        r["sustained_energy"] = r["sustained_pair_energy"] + r["sustained_wall_energy"]
+
+
+def accumulation(rows, rules) -> dict:
+    """For each wall rule (the scenario's and its variants): final 6 d_average/L for every size and the
+    verdicts of C1 (its part with friction: final 6d/L at N = 500 below M.C1_LIMIT; without friction no
+    sphere is pressed against a wall, so no wall rule acts) and of C13 (below M.C13_LIMIT for every N),
+    with the sustained contacts per run and the energy they remove."""
+    from . import measures as M
+
+    out = {}
+    for v in rules:
+        finals = {n: _stats(rows, v.axis, v.label, "final_d", n) for n in ACCUMULATION_SIZES}
+        known = [s for s in finals.values() if s[2]]
+        c1 = finals[500][2] > 0 and finals[500][0] < M.C1_LIMIT
+        c13 = len(known) == len(finals) and all(s[0] < M.C13_LIMIT for s in known)
+        out[v.label] = {"axis": v.axis, "final_d": {str(n): s for n, s in finals.items()},
+                        "t_rest": {str(n): _stats(rows, v.axis, v.label, "t_rest", n) for n in (500, 1600)},
+                        "C1": C.REPRODUCED if c1 else C.NOT_REPRODUCED,
+                        "C13": (C.REPRODUCED if c13 else C.NOT_REPRODUCED) if len(known) == len(finals)
+                        else C.NOT_DECIDED,
+                        "sustained": {k: _stats(rows, v.axis, v.label, k, 500)
+                                      for k in ("sustained_wall", "sustained_wall_energy", "sustained_pair",
+                                                "sustained_pair_energy")}}
     return out
 
 
@@ -285,6 +322,8 @@ def tornado(rows, points, key, n, label, unit, cid, path) -> None:
 
 def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dict:
     """study/runs.csv, summary.csv, summary.json and the tornado figures under ``out``; returns the summary."""
+    from .study import wall_rules
+
     folder = Path(out) / "study"
     folder.mkdir(parents=True, exist_ok=True)
     fixed = {"axis", "label", "seed", "run", "n", "rate_curve"}
@@ -316,7 +355,8 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
                            for k, v in closest.items()},
                "combined": {"label": combined.label, "overrides": combined.overrides,
                             "verdicts": verdicts(rows, combined.axis, combined.label)},
-               "base_verdicts": verdicts(rows, "paper scenario", points[0].label)}
+               "base_verdicts": verdicts(rows, "paper scenario", points[0].label),
+               "accumulation": accumulation(rows, wall_rules(points))}
     (folder / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     log(f"[study] wrote {folder} ({len(rows)} runs, {len(figures)} tornado figures, {wall:.0f} s wall)")
     return summary
@@ -350,8 +390,41 @@ def _effects(summary) -> list[str]:
                 if abs(d) > abs(moves.get(e["axis"], (0, ""))[0]):
                     moves[e["axis"]] = (d, e["label"])
         top = sorted(moves.items(), key=lambda kv: -abs(kv[1][0]))[:2]
-        lines.append(f"- {label}: scenario {b:.3g} {unit}; moved most by "
-                     + "; ".join(f"{axis} ({lab}: {d:+.0%})" for axis, (d, lab) in top))
+        lines.append(f"- {label}: scenario {b:.3g} {unit}; " + ("moved most by " + "; ".join(
+            f"{axis} ({lab}: {d:+.0%})" for axis, (d, lab) in top) if top else "the same for every setting"))
+    return lines
+
+
+def _accumulation_text(summary) -> list[str]:
+    """The wall rules side by side: does the accumulation at the walls (C1, C13) survive a sliding contact?"""
+    acc = summary.get("accumulation", {})
+    if not acc:
+        return []
+    sizes = list(next(iter(acc.values()))["final_d"])
+    lines = ["#### The sustained wall contact: stop or slide", "",
+             "A sphere that the substrate forces press against a wall so hard that its next bounce would come within "
+             "t_contact either stops there (the scenario) or keeps its motion along the wall and slides and rolls "
+             "along it under the substrate law (sustained_wall = slide). Does the accumulation at the walls survive?",
+             "", "| wall rule | " + " | ".join(f"final 6d/L, N = {n}" for n in sizes)
+             + " | t_rest N = 500 (s) | t_rest N = 1600 (s) | sustained wall contacts per run (energy / E0) | "
+             "doublets per run (energy / E0) | C1 | C13 |", "|" + "---|" * (len(sizes) + 7)]
+    for label, a in acc.items():
+        s = a["sustained"]
+        lines.append(f"| {label} | " + " | ".join(_fmt(a["final_d"][n]) for n in sizes) + " | "
+                     + " | ".join(_fmt(a["t_rest"][n]) for n in ("500", "1600"))
+                     + f" | {_fmt(s['sustained_wall'])} ({_fmt(s['sustained_wall_energy'])}) | "
+                     f"{_fmt(s['sustained_pair'])} ({_fmt(s['sustained_pair_energy'])}) | {a['C1']} | {a['C13']} |")
+    from . import measures as M
+
+    verdicts = [v for a in acc.values() for v in (a["C1"], a["C13"])]
+    lines += ["", f"C1 here is its part with friction (final 6d/L < {M.C1_LIMIT:g} at N = 500; the frictionless runs "
+              "press no sphere against a wall, so no wall rule acts in them); C13: final 6d/L < "
+              f"{M.C13_LIMIT:g} for every N. "
+              + ("With every wall rule both hold: the accumulation at the walls does not depend on what a pressed "
+                 "sphere does at the wall." if all(v == C.REPRODUCED for v in verdicts) else
+                 "Not every wall rule keeps both: the accumulation at the walls depends on the sustained-contact "
+                 "rule (see the verdicts)." if C.NOT_REPRODUCED in verdicts else
+                 "Not decided: the study lacks some of the sizes."), ""]
     return lines
 
 
@@ -367,9 +440,10 @@ def section(summary, prefix="study/") -> str:
              f"`{digest['simulation']}`, of the measurement sources `{digest['measurement']}`): "
              f"{summary['runs']} runs in {summary['wall'] / 60:.0f} min "
              "wall. Every setting changes one open choice of scenario 1 and is run for N = 500, 1000 and 1600; seed "
-             "means ± standard deviations over the seeds of each setting. Sustained contacts appear as soon as the "
-             "engine counts them (— until then).", "", "\n".join(lines), "", "#### Which choice moves what", "",
-             *_effects(summary), ""]
+             "means ± standard deviations over the seeds of each setting. Sustained contacts are counted in the "
+             "N = 500 runs of every setting, stepped event by event once more (collisions resolved together at one "
+             "instant count once: lower bounds).", "", "\n".join(lines), "", *_accumulation_text(summary),
+             "#### Which choice moves what", "", *_effects(summary), ""]
     for name, data in summary["closest"].items():
         chosen = "; ".join(f"{a}: {lab}" for a, lab in data["variants"]) or "the scenario itself"
         pred = ", ".join(f"{k.split('@')[0]} (N = {k.split('@')[1]}) {v:.3g}" for k, v in data["predicted"].items())
