@@ -33,7 +33,7 @@ from .scenarios import load_scenario, override
 SEEDS = (1, 2, 3, 4, 5)
 SIZES = (500, 1000, 1600)  #: N = 500: every observable; 1000 and 1600: time to rest and final 6 d_average/L
 FRAME_EVERY = 0.02  #: s between frames of the N = 500 runs (Fig. 6 at 1.18 and 2.56 s lies on this grid)
-SAMPLE_EVERY = 1e-3  #: s between observable samples (phase counts, energies)
+SAMPLE_EVERY = 2e-3  #: s between observable samples (phase counts, energies): 4 % of the n_slip peak time
 BYTES_PER_RUN = {500: 12e6, 1000: 4e6, 1600: 6e6}  #: upper estimates of the run files, for the disk check
 WALL_RULE_AXIS = "sustained wall contact"  #: the axis of the wall rule's sustained contacts
 WALL_RULE_SIZES = (50, 100, 200)  #: the further sizes of Fig. 4 (C13) at which both wall rules are run
