@@ -149,6 +149,17 @@ def test_tolerances_and_verdicts():
     assert C.verdict(statement, M.Measured(None, 0.0, "", False)) == C.NOT_REPRODUCED
 
 
+def test_window_end_is_the_interpolated_first_crossing():
+    """The slip-dominated window ends where slip − roll crosses 0 between two samples; a later stretch with one
+    sphere slipping does not extend it."""
+    from granframe.paper.results import window_end
+
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    slip, roll = np.array([0, 5, 3, 1, 2, 0]), np.array([10, 1, 1, 3, 1, 1])
+    assert window_end(t, slip, roll) == pytest.approx(2.5)
+    assert math.isnan(window_end(t, np.zeros(6), roll))
+
+
 def test_claims_are_unique_and_decidable_in_the_full_plan():
     ids = [c.id for c in C.CLAIMS]
     assert len(ids) == len(set(ids))

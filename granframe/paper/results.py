@@ -78,12 +78,18 @@ def factor(a, b):
 
 def window_end(t, slip, roll) -> float:
     """End (s) of the first stretch of sampling times ``t`` with slip > roll counts (NaN if there is none):
-    the slip-dominated window of the paper, not a later moment when one last sphere slips."""
-    k = np.flatnonzero(np.asarray(slip) > np.asarray(roll))
+    the slip-dominated window of the paper, not a later moment when one last sphere slips. The end is
+    interpolated linearly between the last sample inside and the first outside (where slip − roll
+    crosses 0), so that it does not depend on the sampling grid."""
+    d = np.asarray(slip, dtype=float) - np.asarray(roll, dtype=float)
+    k = np.flatnonzero(d > 0)
     if not k.size:
         return float("nan")
     gaps = np.flatnonzero(np.diff(k) > 1)
-    return float(t[k[gaps[0]] if gaps.size else k[-1]])
+    last = k[gaps[0]] if gaps.size else k[-1]
+    if last + 1 >= len(t) or not np.isfinite(d[last + 1]):
+        return float(t[last])
+    return float(t[last] + (t[last + 1] - t[last]) * d[last] / (d[last] - d[last + 1]))
 
 
 def slip_window(rs):

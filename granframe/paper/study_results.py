@@ -45,6 +45,8 @@ OBSERVABLES = (
     ("sustained_energy", 500, "energy of sustained contacts / E0", "", None),
     ("collapse", 1600, "inelastic collapses (of the seeds), N = 1600", "", None),
 )
+#: the version of :func:`observe`'s definitions: a cached summary of another version is recomputed
+OBSERVE_VERSION = 2  # 2: the end of n_slip > n_roll interpolated between samples
 #: what :func:`observe` returns (a cached summary without one of these is recomputed)
 OBSERVED = {"n", "t_rest", "final_d", "e0", "rms0", "slip_peak", "rate_curve", "events", "window_end", "arrow_1",
             "arrow_2", "wall_pair"}
@@ -174,9 +176,11 @@ def summarise(folder, manifest, points, log=print) -> list[dict]:
             continue
         cache = path.with_suffix(".study.json")
         values = json.loads(cache.read_text()) if cache.exists() else {}
-        if not (OBSERVED <= set(values) and cache.stat().st_mtime >= path.stat().st_mtime):
+        if not (OBSERVED <= set(values) and values.get("version") == OBSERVE_VERSION
+                and cache.stat().st_mtime >= path.stat().st_mtime):
             values = observe(path)
-            cache.write_text(json.dumps(values))
+            cache.write_text(json.dumps({**values, "version": OBSERVE_VERSION}))
+        values.pop("version", None)
         rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"], "collapse": 0.0,
                      **values})
     if missing:
@@ -428,6 +432,45 @@ def _accumulation_text(summary) -> list[str]:
     return lines
 
 
+def _reach(summary) -> list[str]:
+    """For each observable with a paper value: the single settings whose seed mean lies within the claim's
+    tolerance, or the nearest one (the plain answer to "does any plausible setting match?")."""
+    lines = ["#### Which single setting matches the paper", ""]
+    for key, n, label, unit, cid in summary["observables"]:
+        if cid is None:
+            continue
+        claim = CLAIMS[cid]
+        found = []
+        for e in summary["table"]:
+            if e["axis"] == "closest setting":  # a combination, shown in its own table
+                continue
+            mean, std, count = e[f"{key}@{n}"]
+            if count and np.isfinite(mean):
+                found.append((abs(math.log(max(mean, 1e-12) / claim.paper)), e["axis"], e["label"], mean, std,
+                              claim.tolerance.allows(claim.paper, mean, std)))
+        named = {ok: [f"{axis}: {lab} ({mean:.3g})" for _, axis, lab, mean, _, good in found if good == ok]
+                 for ok in (True, False)}
+        if not found:
+            text = "not measured"
+        elif not named[True]:
+            nearest = min(found)
+            text = (f"within tolerance with none of {len(found)} settings; nearest {nearest[1]}: {nearest[2]} "
+                    f"({nearest[3]:.3g} ± {nearest[4]:.2g})")
+        else:
+            few = min((True, False), key=lambda ok: len(named[ok]))
+            text = (f"within tolerance with {len(named[True])} of {len(found)} settings"
+                    + ((("; within: " if few else "; outside: ") + "; ".join(named[few])) if named[few] else ""))
+        lines.append(f"- {label} ({cid}, paper {claim.paper:g} {unit}): {text}")
+    comb = summary["combined"]["verdicts"]
+    joint = ("C10a", "C10b", "C14a", "C14b")
+    met = [cid for cid in joint if comb.get(cid, {}).get("verdict") == C.REPRODUCED]
+    lines += ["", f"Jointly, the closest combination (run, above) brings {len(met)} of the {len(joint)} targets "
+              f"t_rest (N = 500, 1600) and the Fig. 6 arrows within tolerance ({', '.join(met) or 'none'}): "
+              + ("t_rest 8.64/2.79 s and Fig. 6 are matched together." if len(met) == len(joint) else
+                 "no setting of the study matches t_rest 8.64/2.79 s and Fig. 6 together.")]
+    return lines + [""]
+
+
 def section(summary, prefix="study/") -> str:
     """The report's study section (Markdown) from summary.json."""
     obs = summary["observables"]
@@ -443,7 +486,7 @@ def section(summary, prefix="study/") -> str:
              "means ± standard deviations over the seeds of each setting. Sustained contacts are counted in the "
              "N = 500 runs of every setting, stepped event by event once more (collisions resolved together at one "
              "instant count once: lower bounds).", "", "\n".join(lines), "", *_accumulation_text(summary),
-             "#### Which choice moves what", "", *_effects(summary), ""]
+             "#### Which choice moves what", "", *_effects(summary), "", *_reach(summary)]
     for name, data in summary["closest"].items():
         chosen = "; ".join(f"{a}: {lab}" for a, lab in data["variants"]) or "the scenario itself"
         pred = ", ".join(f"{k.split('@')[0]} (N = {k.split('@')[1]}) {v:.3g}" for k, v in data["predicted"].items())
