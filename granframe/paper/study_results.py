@@ -46,10 +46,10 @@ OBSERVABLES = (
     ("collapse", 1600, "inelastic collapses (of the seeds), N = 1600", "", None),
 )
 #: the version of :func:`observe`'s definitions: a cached summary of another version is recomputed
-OBSERVE_VERSION = 2  # 2: the end of n_slip > n_roll interpolated between samples
+OBSERVE_VERSION = 3  # 2: the end of n_slip > n_roll interpolated between samples; 3: the run's wall time
 #: what :func:`observe` returns (a cached summary without one of these is recomputed)
 OBSERVED = {"n", "t_rest", "final_d", "e0", "rms0", "slip_peak", "rate_curve", "events", "window_end", "arrow_1",
-            "arrow_2", "wall_pair"}
+            "arrow_2", "wall_pair", "wall_seconds"}
 #: targets of the joint search: every observable with a paper value, and the pair the issue asks about
 TARGETS = {"all": [o for o in OBSERVABLES if o[4]],
            "t_rest and Fig. 6": [o for o in OBSERVABLES if o[4] in ("C10a", "C10b", "C14a", "C14b")]}
@@ -82,6 +82,7 @@ def observe(path) -> dict:
     frames = read_frames(path)
     with open_run(path) as f:
         final_time = float(f.attrs["final_time"])
+        wall_seconds = float(f.attrs.get("wall_seconds", float("nan")))
         reason = f.attrs["stop_reason"]
         reason = reason.decode() if isinstance(reason, bytes) else str(reason)
     t, slip, roll, e = obs["time"], obs["phase/slip"], obs["phase/roll"], obs["energy/kinetic"]
@@ -91,7 +92,7 @@ def observe(path) -> dict:
            "final_d": wall_distance_stats(pos, size, d)[0], "e0": float(e[0]),
            "rms0": float(np.sqrt(np.mean(np.sum(frames["velocity"][0][:, :2] ** 2, axis=1)))),
            "slip_peak": float(t[int(np.argmax(slip))]), "rate_curve": rate_curve(t, e, n, mass),
-           "events": int(sum(obs[k][-1] for k in obs if k.startswith("events/")))}
+           "events": int(sum(obs[k][-1] for k in obs if k.startswith("events/"))), "wall_seconds": wall_seconds}
     out["window_end"] = window_end(t, slip, roll)
     for j, ts in ((1, FIG6_TIMES[1]), (2, FIG6_TIMES[2])):
         near = np.flatnonzero(np.abs(frames["time"] - ts) < 1e-6)
@@ -121,6 +122,7 @@ def add_sustained(rows, counts) -> None:
             r[f"sustained_{kind}"] = float(c[f"sustained_{kind}"])
             r[f"sustained_{kind}_energy"] = c[f"sustained_{kind}_energy"] / c["e0"]
         r["sustained_energy"] = r["sustained_pair_energy"] + r["sustained_wall_energy"]
+        r["sustained_cpu"] = c.get("cpu", float("nan"))
 
 
 def accumulation(rows, rules) -> dict:
@@ -147,13 +149,18 @@ def accumulation(rows, rules) -> dict:
     return out
 
 
-def _error(path) -> str:
+def _attribute(path, name, default):
+    """Attribute ``name`` of the run file ``path`` (``default`` if it or the file is missing)."""
     try:
         with open_run(path) as f:
-            e = f.attrs.get("error", "")
-            return e.decode() if isinstance(e, bytes) else str(e)
+            value = f.attrs.get(name, default)
     except (OSError, FileNotFoundError):
-        return ""
+        return default
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def _error(path) -> str:
+    return str(_attribute(path, "error", ""))
 
 
 def summarise(folder, manifest, points, log=print) -> list[dict]:
@@ -169,7 +176,8 @@ def summarise(folder, manifest, points, log=print) -> list[dict]:
         v = points[r["point"] // len(sizes)]
         if status == "failed" and "InelasticCollapseError" in _error(path):
             rows.append({"axis": v.axis, "label": v.label, "seed": r["seed"], "run": r["name"],
-                         "n": r["params"]["particles.n"], "collapse": 1.0})
+                         "n": r["params"]["particles.n"], "collapse": 1.0,
+                         "wall_seconds": float(_attribute(path, "wall_seconds", float("nan")))})
             continue
         if status != "finished":
             missing += 1
@@ -354,6 +362,9 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
 
     summary = {"table": table, "observables": [list(o) for o in OBSERVABLES], "figures": figures, "wall": wall,
                "digests": digests(), "commit": git_commit(),
+               "runs_wall": float(np.nansum([r.get("wall_seconds", np.nan) for r in rows])),
+               "runs_timed": int(np.sum(np.isfinite([r.get("wall_seconds", np.nan) for r in rows]))),
+               "stepped_cpu": float(np.nansum([r.get("sustained_cpu", np.nan) for r in rows])),
                "rms_500": rms_500, "runs": len(rows),
                "closest": {k: {**v, "variants": [[p.axis, p.label] for p in v["variants"]]}
                            for k, v in closest.items()},
@@ -481,10 +492,13 @@ def section(summary, prefix="study/") -> str:
     digest = summary["digests"]
     parts = [f"`granframe reproduce --study` at git commit `{summary['commit']}` (digests of the simulation sources "
              f"`{digest['simulation']}`, of the measurement sources `{digest['measurement']}`): "
-             f"{summary['runs']} runs in {summary['wall'] / 60:.0f} min "
-             "wall. Every setting changes one open choice of scenario 1 and is run for N = 500, 1000 and 1600; seed "
-             "means ± standard deviations over the seeds of each setting. Sustained contacts are counted in the "
-             "N = 500 runs of every setting, stepped event by event once more (collisions resolved together at one "
+             f"{summary['runs']} runs; {summary['runs_wall'] / 3600:.1f} h of wall time summed over the "
+             f"{summary['runs_timed']} that ended normally (run two at a time; an inelastic collapse records none) "
+             f"and {summary['stepped_cpu'] / 60:.0f} min of CPU for the runs stepped once more to count sustained "
+             f"contacts; the last invocation took {summary['wall'] / 60:.0f} min wall. Every setting changes one "
+             "open choice of scenario 1 and is run for N = 500, 1000 and 1600; seed means ± standard deviations "
+             "over the seeds of each setting. Sustained contacts are counted in the N = 500 runs of every setting, "
+             "stepped event by event once more (collisions resolved together at one "
              "instant count once: lower bounds).", "", "\n".join(lines), "", *_accumulation_text(summary),
              "#### Which choice moves what", "", *_effects(summary), "", *_reach(summary)]
     for name, data in summary["closest"].items():
