@@ -155,7 +155,7 @@ def test_accumulation_verdicts_per_wall_rule(points):
     counts = {(v.axis, v.label, seed): {"e0": 0.1, "sustained_pair": 2, "sustained_wall": 5,
                                         "sustained_pair_energy": 0.001, "sustained_wall_energy": 0.004}
               for v in rules for seed in (1, 2)}
-    SR.add_sustained(rows, counts)
+    SR.add_sustained(rows, counts, 500)
     r500 = next(r for r in rows if r["n"] == 500)
     assert r500["sustained_wall"] == 5 and r500["sustained_energy"] == pytest.approx(0.05)
     assert "sustained_wall" not in next(r for r in rows if r["n"] == 50)

@@ -284,7 +284,7 @@ def main(out, runs=None, workers: int = 2, log=print, seeds=SEEDS, sizes=SIZES, 
     rules = wall_rules(points)
     manifest = run(rules, runs, workers, log, name="wall_rule", seeds=seeds, sizes=WALL_RULE_SIZES)
     rows += SR.summarise(runs / "wall_rule" / "runs", manifest, rules, log)
-    SR.add_sustained(rows, count_sustained(points, runs, workers, log, seeds=seeds))
+    SR.add_sustained(rows, count_sustained(points, runs, workers, log, seeds=seeds), SUSTAINED_SIZE)
     closest = SR.closest_settings(rows, points)
     best = closest["all"]["variants"]
     combined = Variant("closest setting", "; ".join(f"{v.axis}: {v.label}" for v in best),
@@ -292,4 +292,4 @@ def main(out, runs=None, workers: int = 2, log=print, seeds=SEEDS, sizes=SIZES, 
     manifest2 = run([combined], runs, workers, log, name="closest", seeds=seeds, sizes=sizes)
     rows += SR.summarise(runs / "closest" / "runs", manifest2, [combined], log)
     wall = time.perf_counter() - t0
-    return SR.write(out, rows, points, closest, combined, rms_500, wall, log)
+    return SR.write(out, rows, points, rules, closest, combined, rms_500, wall, log)

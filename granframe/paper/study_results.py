@@ -108,15 +108,13 @@ def observe(path) -> dict:
     return out
 
 
-def add_sustained(rows, counts) -> None:
+def add_sustained(rows, counts, n) -> None:
     """Put the sustained-contact counts of :func:`granframe.paper.study.count_sustained` ({(axis, label,
-    seed): counts}) into the rows of the same setting and seed at N = SUSTAINED_SIZE: contacts per run and
+    seed): counts}) into the rows of the same setting and seed at N = ``n``: contacts per run and
     the energy they removed as a fraction of E0 (pairs and walls apart and together)."""
-    from .study import SUSTAINED_SIZE
-
     for r in rows:
         c = counts.get((r["axis"], r["label"], r["seed"]))
-        if c is None or r["n"] != SUSTAINED_SIZE:
+        if c is None or r["n"] != n:
             continue
         for kind in ("pair", "wall"):
             r[f"sustained_{kind}"] = float(c[f"sustained_{kind}"])
@@ -332,10 +330,9 @@ def tornado(rows, points, key, n, label, unit, cid, path) -> None:
     plt.close(fig)
 
 
-def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dict:
-    """study/runs.csv, summary.csv, summary.json and the tornado figures under ``out``; returns the summary."""
-    from .study import wall_rules
-
+def write(out, rows, points, rules, closest, combined, rms_500, wall, log=print) -> dict:
+    """study/runs.csv, summary.csv, summary.json and the tornado figures under ``out``; returns the summary.
+    ``rules``: the wall-rule settings compared in the accumulation table."""
     folder = Path(out) / "study"
     folder.mkdir(parents=True, exist_ok=True)
     fixed = {"axis", "label", "seed", "run", "n", "rate_curve"}
@@ -371,7 +368,7 @@ def write(out, rows, points, closest, combined, rms_500, wall, log=print) -> dic
                "combined": {"label": combined.label, "overrides": combined.overrides,
                             "verdicts": verdicts(rows, combined.axis, combined.label)},
                "base_verdicts": verdicts(rows, "paper scenario", points[0].label),
-               "accumulation": accumulation(rows, wall_rules(points))}
+               "accumulation": accumulation(rows, rules)}
     (folder / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     log(f"[study] wrote {folder} ({len(rows)} runs, {len(figures)} tornado figures, {wall:.0f} s wall)")
     return summary
@@ -432,6 +429,9 @@ def _accumulation_text(summary) -> list[str]:
     from . import measures as M
 
     verdicts = [v for a in acc.values() for v in (a["C1"], a["C13"])]
+    base = next(iter(acc.values()))["sustained"]
+    acts = (f" The scenario's rule acts on {base['sustained_wall'][0]:.2g} wall contacts per N = 500 run (removing "
+            f"{base['sustained_wall_energy'][0]:.2g} of E0), against {base['sustained_pair'][0]:.3g} doublets.")
     lines += ["", f"C1 here is its part with friction (final 6d/L < {M.C1_LIMIT:g} at N = 500; the frictionless runs "
               "press no sphere against a wall, so no wall rule acts in them); C13: final 6d/L < "
               f"{M.C13_LIMIT:g} for every N. "
@@ -439,7 +439,7 @@ def _accumulation_text(summary) -> list[str]:
                  "sphere does at the wall." if all(v == C.REPRODUCED for v in verdicts) else
                  "Not every wall rule keeps both: the accumulation at the walls depends on the sustained-contact "
                  "rule (see the verdicts)." if C.NOT_REPRODUCED in verdicts else
-                 "Not decided: the study lacks some of the sizes."), ""]
+                 "Not decided: the study lacks some of the sizes.") + acts, ""]
     return lines
 
 
