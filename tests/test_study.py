@@ -165,3 +165,15 @@ def test_accumulation_verdicts_per_wall_rule(points):
     assert acc[rules[0].label]["sustained"]["sustained_wall"][0] == 5
     rows = [r for r in rows if r["n"] != 50]
     assert SR.accumulation(rows, rules)[rules[0].label]["C13"] == C.NOT_DECIDED
+
+
+def test_runs_of_other_simulation_sources_are_not_resumed(tmp_path, monkeypatch):
+    """The first study in a runs folder records the simulation sources; a later one with other sources is
+    refused (its results would mix two engines) instead of summarising the old runs under the new digest."""
+    from granframe.paper import provenance
+
+    assert S.check_provenance(tmp_path) == provenance.digests()["simulation"]
+    assert S.check_provenance(tmp_path) == provenance.digests()["simulation"]  # the same sources: resumed
+    monkeypatch.setattr(provenance, "digests", lambda: {"simulation": "0" * 16, "measurement": "0" * 16})
+    with pytest.raises(ValueError, match="give --runs a new folder"):
+        S.check_provenance(tmp_path)

@@ -268,6 +268,25 @@ def run(points: list[Variant], runs: Path, workers: int = 2, log=print, name: st
     return json.loads((folder / "runs" / "sweep.json").read_text())
 
 
+def check_provenance(runs: Path) -> str:
+    """The simulation-source digest the run files under ``runs`` were made with (recorded in
+    ``runs/provenance.json`` by the first study there); refuses, with a one-line error, to add to or
+    resume runs made with other simulation sources, whose results would be mixed up with these."""
+    from .provenance import digests
+
+    now = digests()["simulation"]
+    path = Path(runs) / "provenance.json"
+    if path.exists():
+        made = json.loads(path.read_text())["simulation"]
+        if made != now:
+            raise ValueError(f"the study runs in {str(runs)!r} were made with simulation sources {made}, these are "
+                               f"{now}: give --runs a new folder (or remove this one) to run the study afresh")
+    else:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"simulation": now}))
+    return now
+
+
 def main(out, runs=None, workers: int = 2, log=print, seeds=SEEDS, sizes=SIZES, axes=None) -> dict:
     """The whole study: the variants, their summary, the closest setting (run as well), into ``out``.
     ``seeds``, ``sizes`` and ``axes`` (a set of axis names, None: all) reduce it, for a trial."""
@@ -276,6 +295,7 @@ def main(out, runs=None, workers: int = 2, log=print, seeds=SEEDS, sizes=SIZES, 
     out = Path(out)
     runs = Path(runs) if runs is not None else Path(".granframe-study")
     out.mkdir(parents=True, exist_ok=True)
+    check_provenance(runs)
     t0 = time.perf_counter()
     rms_500 = calibrated_rms(seeds=seeds)
     points = [p for k, p in enumerate(variants(rms_500)) if k == 0 or axes is None or p.axis in axes]
