@@ -486,15 +486,18 @@ NEVER = np.full(2, -np.inf)  # tlast: no earlier collision
 
 @given(pressed_pairs(), st.floats(0.0, 1e-2), st.floats(0.0, 1e-3), st.floats(0.0, 2e-3), st.floats(0.0, 2e-3))
 def test_sustained_contact_trigger_condition(pn, vn_after, t_contact, ago_i, ago_j):
-    """Merges iff t_contact > 0, the accelerations press the pair (A_n < 0), and either
-    2 v_n'/|A_n| < t_contact or both spheres collided less than t_contact ago."""
+    """Merges iff t_contact > 0 and either the accelerations press the pair (A_n < 0) with
+    2 v_n'/|A_n| < t_contact or both spheres collided less than t_contact ago, or both collided less
+    than t_contact ago and the collision is dissipative (v_n' < |v_n|: a multi-body contact)."""
     P, n = pn
     t = 1.0
     an = (P[0, L.AX:L.AY + 1] - P[1, L.AX:L.AY + 1]) @ n
+    vn = (P[0, L.VX:L.VY + 1] - P[1, L.VX:L.VY + 1]) @ n
     for tlast in (NEVER, np.array([t - ago_i, t - ago_j])):
         pressed = an < 0 and 2 * vn_after < -an * t_contact
         recent = t - tlast[0] < t_contact and t - tlast[1] < t_contact
-        expected = t_contact > 0 and an < 0 and (pressed or recent)
+        multi_body = recent and vn_after < -vn
+        expected = t_contact > 0 and ((an < 0 and (pressed or recent)) or multi_body)
         P2 = P.copy()
         merged = sustained_contact(P2, 0, 1, n[0], n[1], vn_after, t_contact, t, tlast)
         assert merged == expected

@@ -23,9 +23,13 @@ code with granframe's kernels, follows a run stepped one event at a time
   in-plane model then drops the vertical velocity and vertical spin, and the energy so dropped is
   booked separately. The projected state must equal the engine's state after the event and the
   projected loss (3-D loss + dropped energy) must equal the ledger increment of that event.
-  Sustained contacts (a pressed pair that would bounce back within t_contact, or whose spheres
-  both collided less than t_contact ago) are followed with their own rule: a common velocity and
-  a common a ω (weights m and I/a²), or a sphere stopped at a wall;
+  Sustained contacts (a pressed pair that would bounce back within t_contact, a pressed or
+  dissipative pair whose spheres both collided less than t_contact ago) are followed with their
+  own rule, re-implemented from its documentation: a common velocity and a common a ω (weights m
+  and I/a²) for the pair and every sphere that joins its contact cluster (touching a member and
+  approaching it, pressed against it or moving as one with it; round after round), a wall
+  collision of a sphere with the spheres moving as one with it as one body, a sphere stopped at a
+  wall or sliding along it (the wall takes v·n and the spin about ẑ × n);
 * **invariants** at every event: kinetic energy never rises, each channel increment is ≥ 0, no
   pair overlaps by more than the documented overlap budget (1e-10 σ) and no sphere crosses a wall.
 
@@ -142,7 +146,7 @@ class Shadow:
         self.closed = {"kinetic_friction": 0.0, "rolling_friction": 0.0}
         self.dropped = 0.0  # energy the in-plane projection dropped (vertical velocity and spin), J
         self.loss_3d = 0.0
-        self.collisions = {"pair": 0, "wall": 0, "merged": 0, "stopped_at_wall": 0}
+        self.collisions = {"pair": 0, "wall": 0, "merged": 0, "stopped_at_wall": 0, "cluster": 0, "wall_cluster": 0}
         self.stale_events = 0  # events at an unchanged time, replayed on the shadow's own states
         self.worst = {}  # largest residual of each comparison, relative to its scale (for reports)
         self.e0 = st.kinetic_energy()
@@ -255,8 +259,69 @@ class Shadow:
             return e, rule.beta0, rule.mu
         return rule.alpha, rule.beta, None
 
+    def _energy(self, k, vw):
+        v, w = vw
+        return 0.5 * self.m[k] * v @ v + 0.5 * self.I[k] * w @ w
+
+    def _start_state(self, k, t, p, v, w):
+        """Start sphere k's segment at t from (v, ω) as documented; its (v, ω) after the classification."""
+        self.start_predicted(k, t, p, v, w)
+        return self.v0[k].copy(), self.w0[k].copy()
+
+    def _merged(self, state):
+        """One velocity (mass-weighted mean) and one a ω (mean weighted by I/a²) for the spheres of ``state``."""
+        ks = list(state)
+        m = self.m[ks]
+        kw = self.I[ks] / self.a[ks] ** 2
+        vel = np.array([state[k][0] for k in ks])
+        aw = np.array([self.a[k] * state[k][1] for k in ks])
+        return (m[:, None] * vel).sum(0) / m.sum(), (kw[:, None] * aw).sum(0) / kw.sum()
+
+    def _joins(self, m, k, p, vw_m, vw_k, rigid_only):
+        """The documented contact-cluster criterion: k touches member m (gap ≤ 1e-9 σ) and approaches it,
+        is pressed against it at zero approach speed, or moves as one with it (round-off: 1e-12); with
+        ``rigid_only`` only the last."""
+        d = p[k] - p[m]
+        if self.periodic:
+            d -= self.size * np.rint(d / self.size)
+        r = np.hypot(*d)
+        if r > (self.a[m] + self.a[k]) * (1 + 1e-9):
+            return False
+        dv = vw_k[0] - vw_m[0]
+        dw = self.a[k] * vw_k[1] - self.a[m] * vw_m[1]
+        da = self.A[k] - self.A[m]
+        floor_v = max(1e-12 * (np.abs(vw_k[0]).sum() + np.abs(vw_m[0]).sum()), 1e-12)
+        floor_a = 1e-12 * (np.abs(self.A[k]).sum() + np.abs(self.A[m]).sum())
+        rigid = np.abs(dv).sum() + np.abs(dw).sum() <= floor_v and np.abs(da).sum() <= floor_a
+        if rigid_only:
+            return rigid
+        wn, bn = dv @ d / r, da @ d / r
+        if abs(wn) > floor_v:
+            return wn < 0
+        if abs(bn) > floor_a:
+            return bn < 0
+        return rigid
+
+    def cluster(self, state, t, pre, rigid_only=False):
+        """Grow the contact cluster ``state`` = {sphere: (v, ω)} (moving as one, segments started at t)
+        by every sphere that joins a member, merging and restarting all after each round, until none
+        joins; returns the members' (v, ω). Every member's segment is closed at t."""
+        p, v, w = pre
+        while True:
+            new = [k for k in range(len(self.m)) if k not in state
+                   and any(self._joins(q, k, p, state[q], (v[k], w[k]), rigid_only) for q in state)]
+            if not new:
+                return state
+            for k in new:
+                self.close(k, t)
+                state[k] = (v[k], w[k])
+            vm, aw = self._merged(state)
+            for k in state:
+                state[k] = self._start_state(k, t, p[k], vm, aw / self.a[k])
+
     def pair(self, i, j, t, pre):
-        """Predicted in-plane post-collision (v, ω) of i and j and the energy the event removes."""
+        """Predicted in-plane post-collision (v, ω) of the spheres the event moves (i, j and their cluster
+        if the contact is sustained) and the energy it removes, J: {sphere: (v, ω)}, {channel: loss}, scale."""
         p, v, w = pre
         d = p[i] - p[j]
         if self.periodic:
@@ -266,55 +331,64 @@ class Shadow:
         bodies = [(self.m[k], self.I[k], self.a[k], np.append(v[k], 0.0), np.append(w[k], 0.0)) for k in (i, j)]
         vc_n = (v[i] - v[j]) @ n2
         alpha, beta, mu = self._alpha_beta_mu(self.pair_rule, vc_n)
-        e_pre = sum(0.5 * self.m[k] * v[k] @ v[k] + 0.5 * self.I[k] * w[k] @ w[k] for k in (i, j))
         tc = self.pair_rule.t_contact
         an = (self.A[i] - self.A[j]) @ n2
         recent = t - self.tlast[i] < tc and t - self.tlast[j] < tc
-        if tc > 0 and an < 0 and (recent or 2 * (-alpha * vc_n) < -an * tc):
+        pressed = an < 0 and (recent or 2 * (-alpha * vc_n) < -an * tc)
+        multi_body = recent and -alpha * vc_n < -vc_n
+        for k in (i, j):
+            self.close(k, t)
+        if tc > 0 and (pressed or multi_body):
             self.collisions["merged"] += 1
-            mi, mj = self.m[i], self.m[j]
-            ki, kj = self.I[i] / self.a[i] ** 2, self.I[j] / self.a[j] ** 2
-            vm = (mi * v[i] + mj * v[j]) / (mi + mj)
-            aw = (ki * self.a[i] * w[i] + kj * self.a[j] * w[j]) / (ki + kj)
-            post = {i: (vm, aw / self.a[i]), j: (vm, aw / self.a[j])}
+            vm, aw = self._merged({i: (v[i], w[i]), j: (v[j], w[j])})
+            post = self.cluster({k: self._start_state(k, t, p[k], vm, aw / self.a[k]) for k in (i, j)}, t, pre)
+            self.collisions["cluster"] += len(post) > 2
         else:
             self.collisions["pair"] += 1
             out, J, vc = impulse_3d(bodies, n, alpha, beta, mu)
             self._book_3d(bodies, out, n, vc, alpha, J, pair=True)
             post = {k: (o[0][:2], o[1][:2]) for k, o in zip((i, j), out)}
-        e_post = sum(0.5 * self.m[k] * post[k][0] @ post[k][0] + 0.5 * self.I[k] * post[k][1] @ post[k][1]
-                     for k in (i, j))
-        self.tlast[i] = self.tlast[j] = t
-        return post, e_pre - e_post, e_pre
+        e_pre = sum(self._energy(k, (v[k], w[k])) for k in post)
+        for k in post:
+            self.tlast[k] = t
+        return post, {"pair_collisions": e_pre - sum(self._energy(k, post[k]) for k in post)}, e_pre
 
-    def wall(self, i, t, pre):
+    def wall(self, i, t, pre, wall):
+        """As :meth:`pair` for a collision of sphere i with wall ``wall`` (0 x = 0, 1 x = Lx, 2 y = 0, 3 y = Ly):
+        the sphere meets the wall together with the spheres moving as one with it (a rigid cluster)."""
         p, v, w = pre
-        a = self.a[i]
-        gaps = [p[i, 0] - a, self.size[0] - a - p[i, 0], p[i, 1] - a, self.size[1] - a - p[i, 1]]
-        normals = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
-        n2 = np.array(normals[int(np.argmin(gaps))])
+        gap = [p[i, 0], self.size[0] - p[i, 0], p[i, 1], self.size[1] - p[i, 1]][wall] - self.a[i]
+        assert abs(gap) <= 1e-9 * self.a[i]
+        n2 = np.array([(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)][wall])
         n = np.append(n2, 0.0)
-        body = [(self.m[i], self.I[i], a, np.append(v[i], 0.0), np.append(w[i], 0.0))]
-        vn = v[i] @ n2
-        alpha, beta, mu = self._alpha_beta_mu(self.wall_rule, vn)
-        e_pre = 0.5 * self.m[i] * v[i] @ v[i] + 0.5 * self.I[i] * w[i] @ w[i]
-        tc = self.wall_rule.t_contact
-        an = self.A[i] @ n2
-        if tc > 0 and an < 0 and 2 * (-alpha * vn) < -an * tc:
-            self.collisions["stopped_at_wall"] += 1
-            if self.wall_rule.sustained_wall == "slide":  # the wall takes v·n and the spin about t̂ = ẑ × n
-                tt = np.array([-n2[1], n2[0]])
-                post = {i: (v[i] - (v[i] @ n2) * n2, w[i] - (w[i] @ tt) * tt)}
+        self.close(i, t)
+        state = self.cluster({i: (v[i], w[i])}, t, pre, rigid_only=True)
+        e_pre = sum(self._energy(k, (v[k], w[k])) for k in state)
+        e_merged = sum(self._energy(k, state[k]) for k in state)
+        self.collisions["wall_cluster"] += len(state) > 1
+        rule = self.wall_rule
+        tc = rule.t_contact
+        post = {}
+        for k, (vk, wk) in state.items():
+            vn = vk @ n2
+            alpha, beta, mu = self._alpha_beta_mu(rule, vn)
+            an = self.A[k] @ n2
+            if tc > 0 and an < 0 and 2 * (-alpha * vn) < -an * tc:
+                self.collisions["stopped_at_wall"] += 1
+                if rule.sustained_wall == "slide":  # the wall takes v·n and the spin about t̂ = ẑ × n
+                    tt = np.array([-n2[1], n2[0]])
+                    post[k] = (vk - (vk @ n2) * n2, wk - (wk @ tt) * tt)
+                else:
+                    post[k] = (np.zeros(2), np.zeros(2))
             else:
-                post = {i: (np.zeros(2), np.zeros(2))}
-        else:
-            self.collisions["wall"] += 1
-            out, J, vc = impulse_3d(body, n, alpha, beta, mu)
-            self._book_3d(body, out, n, vc, alpha, J, pair=False)
-            post = {i: (out[0][0][:2], out[0][1][:2])}
-        e_post = 0.5 * self.m[i] * post[i][0] @ post[i][0] + 0.5 * self.I[i] * post[i][1] @ post[i][1]
-        self.tlast[i] = t
-        return post, e_pre - e_post, e_pre
+                self.collisions["wall"] += 1
+                body = [(self.m[k], self.I[k], self.a[k], np.append(vk, 0.0), np.append(wk, 0.0))]
+                out, J, vc = impulse_3d(body, n, alpha, beta, mu)
+                self._book_3d(body, out, n, vc, alpha, J, pair=False)
+                post[k] = (out[0][0][:2], out[0][1][:2])
+            self.tlast[k] = t
+        e_post = sum(self._energy(k, post[k]) for k in post)
+        return post, {"pair_collisions": e_pre - e_merged, "wall_collisions": e_merged - e_post}, e_pre
 
     def _book_3d(self, bodies, out, n, vc, alpha, J, pair):
         """Check the 3-D solution against the closed-form 3-D loss; book the 3-D loss and the dropped energy."""
@@ -375,17 +449,18 @@ def step_and_check(sim: gf.Simulation, until: float, max_steps: int):
             involved = (ev[1], ev[2]) if kind == "pair" else (ev[1],)
         fresh = t != t_prev
         t_prev = t
+        post = {}
+        if kind in ("pair", "wall"):  # the shadow's prediction of every sphere the collision moves
+            post, losses, e_pre = sh.pair(*involved, t, pre) if kind == "pair" else sh.wall(ev[1], t, pre, ev[2])
+            for chan, loss in losses.items():
+                pending[chan][0] += loss
+                pending[chan][1] += max(e_pre, sum(sh.start_scale(k)[0] for k in post))
+        moved = tuple(post) if post else involved
         if not fresh:  # the snapshot still shows the first event at this time: replay on the shadow
             sh.stale_events += 1
-            if kind in ("pair", "wall"):
-                post, loss, e_pre = sh.pair(*involved, t, pre) if kind == "pair" else sh.wall(involved[0], t, pre)
-                chan = kind + "_collisions"
-                pending[chan][0] += loss
-                pending[chan][1] += max(e_pre, sum(sh.start_scale(k)[0] for k in involved))
-                for k in involved:
-                    sh.close(k, t)
-                    sh.start_predicted(k, t, pre[0][k], *post[k])
-            elif kind in ("slip_end", "stop"):
+            for k in post:
+                sh.start_predicted(k, t, pre[0][k], *post[k])
+            if kind in ("slip_end", "stop"):
                 (k,) = involved
                 sh.close(k, t)
                 v, w = pre[1][k], pre[2][k]
@@ -397,7 +472,7 @@ def step_and_check(sim: gf.Simulation, until: float, max_steps: int):
             continue
         st = sim.state
         led = sim.ledger
-        others = np.setdiff1d(np.arange(st.n), involved)
+        others = np.setdiff1d(np.arange(st.n), moved)
         # every other sphere is exactly where its closed-form segment puts it
         dp = st.positions[others] - pre[0][others]
         if sh.periodic:
@@ -407,34 +482,26 @@ def step_and_check(sim: gf.Simulation, until: float, max_steps: int):
         assert sh.note("velocities", dv, scale_v) <= 1e-9 * scale_v, (t, kind)
         aw = sh.a[others, None] * (st.spins[others] - pre[2][others])
         assert sh.note("spins", np.max(np.abs(aw), initial=0.0), scale_v) <= 1e-9 * scale_v, (t, kind)
-        if kind in ("pair", "wall"):
-            if kind == "pair":
-                post, loss, e_pre = sh.pair(*involved, t, pre)
-            else:
-                post, loss, e_pre = sh.wall(involved[0], t, pre)
-            chan = kind + "_collisions"
-            pending[chan][0] += loss
-            pending[chan][1] += max(e_pre, sum(sh.start_scale(k)[0] for k in involved))
-            for k in involved:
-                v_ref, w_ref = post[k]
-                speed = max(np.hypot(*pre[1][k]) + sh.a[k] * np.hypot(*pre[2][k]), sh.start_scale(k)[1])
-                tol = REL * speed + 2 * sh.v_rest
-                scale = tol / REL
-                assert sh.note("post_velocity", np.max(np.abs(st.velocities[k] - v_ref)), scale) <= tol, (t, kind, k)
-                # the new segment may snap the spin onto rolling (|u| ≤ 1e-10 (|v| + a|ω|)): round-off
-                assert sh.note("post_spin", sh.a[k] * np.max(np.abs(st.spins[k] - w_ref)), scale) <= tol, (t, kind, k)
-        elif kind in ("slip_end", "stop"):
+        for k in post:
+            v_ref, w_ref = post[k]
+            speed = max(np.hypot(*pre[1][k]) + sh.a[k] * np.hypot(*pre[2][k]), sh.start_scale(k)[1])
+            tol = REL * speed + 2 * sh.v_rest
+            scale = tol / REL
+            assert sh.note("post_velocity", np.max(np.abs(st.velocities[k] - v_ref)), scale) <= tol, (t, kind, k)
+            # the new segment may snap the spin onto rolling (|u| ≤ 1e-10 (|v| + a|ω|)): round-off
+            assert sh.note("post_spin", sh.a[k] * np.max(np.abs(st.spins[k] - w_ref)), scale) <= tol, (t, kind, k)
+        if kind in ("slip_end", "stop"):
             (k,) = involved
             assert abs(sh.note(kind + "_time", t - sh.tend[k], t)) <= 1e-9 * t + 1e-12, (kind, k)
             assert np.max(np.abs(st.velocities[k] - pre[1][k])) <= 1e-9 * scale_v + 2 * sh.v_rest
             if kind == "stop":
                 assert np.all(st.velocities[k] == 0.0)
+            sh.close(k, t)
         for chan, (loss, e_scale) in pending.items():
             diff = sh.note(chan, led[chan] - led_prev[chan] - loss, max(e_scale, 1e-300))
             assert abs(diff) <= REL * e_scale + 1e-15 * sh.e0, (t, kind, chan, diff, e_scale)
             pending[chan] = [0.0, 0.0]
-        for k in involved:
-            sh.close(k, t)
+        for k in moved:  # segments were closed at t by the shadow's collision or end above
             sh.start(k, st, t)
         # friction channels against the closed forms, the run so far
         pred = sh.predicted_ledger(t)
@@ -497,6 +564,7 @@ COMBOS = {
         gf.ConstantRestitution(0.95, -0.5), gf.RollingKineticFriction(mu_r=0.01, mu_k=0.2, rolling_law="force"),
         True, True),
     "constant-rolling_only-walls": (gf.ConstantRestitution(0.9, 0.2), gf.RollingFriction(mu_r=0.01), False, False),
+    "constant-paper-sliding_walls": (gf.ConstantRestitution(0.5, -0.85), PAPER, "slide", False),
 }
 
 
@@ -504,6 +572,7 @@ COMBOS = {
 def test_stepped_run_matches_independent_shadow(combo):
     collision, substrate, periodic, unequal = COMBOS[combo]
     sim = make_sim(collision, substrate, periodic, n=24, seed=len(combo), unequal=unequal)
+    periodic = periodic is True
     sh = step_and_check(sim, until=0.4, max_steps=2500)
     led = sim.ledger
     # the run exercised what it is meant to check
@@ -521,15 +590,52 @@ def test_stepped_run_matches_independent_shadow(combo):
 @pytest.mark.parametrize("walls", [False, "slide"], ids=["stopping_walls", "sliding_walls"])
 def test_dense_cooling_run_to_rest(walls):
     """25 unequal spheres in a 4 cm box cooled to rest: squeezes against walls (stopping there or sliding along
-    them), doublets, same-time events."""
+    them), doublets, contact clusters, same-time events."""
     sim = make_sim(gf.ConstantRestitution(0.9, -0.85), PAPER, walls, n=25, seed=1, unequal=True, size=(0.04, 0.04))
     sh = step_and_check(sim, until=20.0, max_steps=30000)
     st = sim.state
     assert np.all(st.velocities == 0.0) and np.all(st.spins == 0.0), "not at rest after 20 s"
     assert sim.ledger["kinetic"] == 0.0
     assert sim.event_counts["stop"] >= 25 and sim.event_counts["slip_end"] >= 25
-    # the sustained-contact rules and simultaneous events were exercised and followed
-    assert sh.collisions["merged"] >= 5 and sh.collisions["stopped_at_wall"] >= 1 and sh.stale_events >= 5
+    # the sustained-contact rules (doublets, clusters, clusters at walls) and simultaneous events were followed
+    assert sh.collisions["merged"] >= 5 and sh.collisions["cluster"] >= 1 and sh.collisions["wall_cluster"] >= 1
+    assert sh.stale_events >= 5
+
+
+def pressed_at_walls(wall_contact, seed):
+    """Spheres along the walls of a 4 cm box, each spinning so that kinetic friction drives it into the
+    nearest wall and along it (with some in contact with each other), plus a few free ones."""
+    rng = np.random.default_rng(seed)
+    size, a, n_side = (0.04, 0.04), A, 3
+    pos, vel, spins = [], [], []
+    for wall, (nx, ny) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
+        tx, ty = -ny, nx
+        for k in range(n_side):
+            along = 0.008 + 2.0 * a * (1 + 1e-12) * k  # touching neighbours along the wall
+            x = a if nx == 1 else (size[0] - a if nx == -1 else along)
+            y = a if ny == 1 else (size[1] - a if ny == -1 else along)
+            pos.append((x + 1e-7 * nx, y + 1e-7 * ny))
+            vel.append(rng.normal(0.0, 0.05) * np.array([tx, ty]) - 0.01 * np.array([nx, ny]))
+            # a ω × ẑ along the inward normal: the slip u = v − a ω × ẑ points away from the wall
+            spins.append(rng.uniform(0.1, 0.3) * np.array([-ny, nx]) / a + rng.normal(0, 0.05, 2) / a)
+    free = random_state(4, (0.02, 0.02), rng, speed=0.2, rolling=False)
+    pos += list(free.positions + 0.01)
+    vel += list(free.velocities)
+    spins += list(free.spins)
+    state = gf.State(np.array(pos), np.array(vel), np.array(spins), radius=a)
+    rule = gf.ConstantRestitution(0.3, -0.5, sustained_wall=wall_contact)
+    return gf.Simulation(state, gf.ConstantRestitution(0.5, -0.85), PAPER, gf.Walls(size, rule=rule))
+
+
+@pytest.mark.parametrize("wall_contact", ["stop", "slide"])
+def test_spheres_pressed_against_walls_match_shadow(wall_contact):
+    """Spheres driven into the walls by their spin: sustained wall contacts (a sphere or its cluster stopped
+    at, or sliding along, the wall) and contact clusters along the walls, followed to rest."""
+    sim = pressed_at_walls(wall_contact, seed=3)
+    sh = step_and_check(sim, until=5.0, max_steps=20000)
+    assert sh.collisions["stopped_at_wall"] >= 4
+    assert np.all(sim.state.velocities == 0.0), "not at rest after 5 s"
+    assert sim.ledger["wall_collisions"] > 0 and sim.ledger["kinetic_friction"] > 0
 
 
 @settings(max_examples=full_or(4, 30), deadline=None)

@@ -116,9 +116,10 @@ def test_quick_tables(quick):
 
 
 #: the verdicts quick mode must give for the claims it can decide (2 seeds, N ≤ 1000, 200 collisions per
-#: sphere of thermalisation); each is decided by the runs, and changes of the physics can change it
+#: sphere of thermalisation); each is decided by the runs, and changes of the physics can change it (C10a:
+#: with contact clusters N = 1000 rests 0.23 s later than N = 500 on these seeds, before them 0.03 s sooner)
 QUICK_VERDICTS = {
-    "C1": C.REPRODUCED, "C7": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.QUALITATIVE,
+    "C1": C.REPRODUCED, "C7": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.NOT_REPRODUCED,
     "T1": C.NOT_REPRODUCED, "T1b": C.NOT_REPRODUCED, "T2": C.REPRODUCED,
     "C10b": C.NOT_DECIDED, "C10c": C.NOT_DECIDED, "C11b": C.NOT_DECIDED, "C12": C.NOT_DECIDED, "C13": C.NOT_DECIDED,
 }

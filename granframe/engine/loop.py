@@ -11,11 +11,20 @@ Arrays (SI units): ``P`` the particle table and ``tags``, ``pred_t``, ``pred_i``
 ``cell_links`` (:mod:`granframe.engine.cells`); ``key``, ``block_min``, ``block_arg``,
 ``tree_key``, ``tree_block`` (:mod:`granframe.engine.queue`); ``ledger`` energy removed per
 channel; ``counts`` events per kind; ``nphase`` spheres per phase; ``settings``/``settings_int``
-and ``result``/``result_int`` as in :mod:`granframe.engine.tables`.
+and ``result``/``result_int`` as in :mod:`granframe.engine.tables` (the contact cluster of an event
+in ``tags[:, CLUSTER]`` and ``tags[:, IN_CLUSTER]``).
 
 Each sphere holds one prediction, its earliest interaction, plus its next cell crossing. A pair
 prediction records the partner's trajectory counter and is discarded on popping if the partner
 has moved on since: a pair's earliest contact is always held by whichever sphere was predicted last.
+
+Contact clusters. A pair that the collision rule leaves moving as one (one velocity and one a ω:
+a sustained contact) takes with it the spheres touching it that approach it, are pressed against
+it, or already move as one with it, and theirs in turn (:func:`grow_cluster`); the whole cluster
+gets one velocity and one a ω (:func:`granframe.engine.clusters.merge_rigid`, its energy booked
+as pair collisions). A sphere that hits a wall takes along the spheres already moving as one with
+it (a rigid cluster of earlier sustained contacts), and the wall rule then acts on every member
+alike: the cluster meets the wall as one body.
 """
 
 import math
@@ -28,6 +37,8 @@ from granframe.core.layout import (
     APPROACH_FLOOR,
     AX,
     AY,
+    BX,
+    BY,
     EV_CELL,
     EV_PAIR,
     EV_SLIP_END,
@@ -42,11 +53,14 @@ from granframe.core.layout import (
     TLOC,
     VX,
     VY,
+    WX,
+    WY,
     X,
     Y,
 )
 from granframe.core.roots import first_contact
 from granframe.engine import cells, queue
+from granframe.engine.clusters import CLUSTER_TOUCHING, joins_cluster, merge_rigid, moving_as_one
 from granframe.engine.motion import advance, kinetic_energy
 from granframe.engine.scheduler import ALL_REST, COLLAPSE, ENERGY, MAX_EVENTS, UNTIL
 from granframe.engine.tables import (
@@ -54,6 +68,7 @@ from granframe.engine.tables import (
     CELL_WX,
     CELL_WY,
     CHAN,
+    CLUSTER,
     COLLAPSE_COUNT,
     COLLAPSE_DT,
     COLLAPSE_I,
@@ -66,6 +81,7 @@ from granframe.engine.tables import (
     EVENTS,
     IMAGES_X,
     IMAGES_Y,
+    IN_CLUSTER,
     KIND,
     LAST_I,
     LAST_J,
@@ -95,7 +111,7 @@ from granframe.engine.tables import (
 # </kernels>
 
 INF = math.inf
-#: largest overlap (fraction of the contact distance) a touching, non-approaching pair may acquire
+#: largest overlap (fraction of the contact distance) a touching, non-approaching pair may reach
 #: through its relative acceleration before one of its segments ends, without an event
 OVERLAP_BUDGET = 1e-10
 
@@ -178,9 +194,11 @@ def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
             return INF
         s = c0 / (-b + math.sqrt(disc))
         return t + s if s <= hi else INF
-    if b == 0.0 and c0 <= 0.0 and hi < INF and 0.5 * math.sqrt(da2) * hi * hi <= OVERLAP_BUDGET * sig:
+    if b == 0.0 and c0 <= 0.0 and hi < INF and (
+            0.5 * math.sqrt(da2) * hi * hi - c0 / (sig + math.sqrt(dx * dx + dy * dy)) <= OVERLAP_BUDGET * sig):
         # touching, no approach speed, and the relative acceleration could press the spheres into
-        # each other by less than OVERLAP_BUDGET of σ before a segment ends: no event is needed
+        # each other, overlap included, by less than OVERLAP_BUDGET of σ before a segment ends: no
+        # event is needed
         return INF
     # quick rejection: the gap cannot close within the window
     if hi < INF:
@@ -279,6 +297,92 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
 
+# ----------------------------------------------------------------------------- contact clusters
+
+
+@kernel
+def scan_touching(P, tags, cell_head, cell_links, settings_int, bnd_params, ledger, count, t, rigid_only):
+    """Append to the cluster every sphere touching one of its first ``count`` members that joins it.
+
+    The members move as one at time t (s); a sphere joins as judged by
+    :func:`granframe.engine.clusters.joins_cluster` and is moved to time t. Returns the new size.
+    """
+    n = P.shape[0]
+    ncx = settings_int[NCX]
+    ncy = settings_int[NCY]
+    periodic = settings_int[PERIODIC] != 0
+    total = count
+    for q in range(count):
+        m = tags[q, CLUSTER]
+        c = tags[m, CELL]
+        cx = c % ncx
+        cy = c // ncx
+        vm = abs(P[m, VX]) + abs(P[m, VY])
+        am = abs(P[m, AX]) + abs(P[m, AY])
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                cn = cells.neighbour(cx + ox, cy + oy, ncx, ncy, periodic)
+                if cn < 0:
+                    continue
+                k = cell_head[cn]
+                while k >= 0:
+                    if tags[k, IN_CLUSTER] == 0:
+                        s = t - P[k, TLOC]
+                        dx, dy = boundary_image(P[k, X] + s * (P[k, VX] + 0.5 * s * P[k, AX]) - P[m, X],
+                                                P[k, Y] + s * (P[k, VY] + 0.5 * s * P[k, AY]) - P[m, Y], bnd_params)
+                        sig = (P[k, RADIUS] + P[m, RADIUS]) * (1.0 + CLUSTER_TOUCHING)
+                        if dx * dx + dy * dy <= sig * sig:
+                            vkx = P[k, VX] + s * P[k, AX]
+                            vky = P[k, VY] + s * P[k, AY]
+                            wkx = P[k, RADIUS] * (P[k, WX] + s * P[k, BX])
+                            wky = P[k, RADIUS] * (P[k, WY] + s * P[k, BY])
+                            if joins_cluster(dx, dy, vkx - P[m, VX], vky - P[m, VY], P[k, AX] - P[m, AX],
+                                             P[k, AY] - P[m, AY], wkx - P[m, RADIUS] * P[m, WX],
+                                             wky - P[m, RADIUS] * P[m, WY], vm + abs(vkx) + abs(vky),
+                                             am + abs(P[k, AX]) + abs(P[k, AY]), rigid_only):
+                                advance(P, tags, ledger, k, t)
+                                tags[k, IN_CLUSTER] = 1
+                                tags[total, CLUSTER] = k
+                                total += 1
+                    k = cell_links[k, 0]
+    return total
+
+
+@kernel
+def grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params, bnd_params,
+                 count, t, rigid_only):
+    """Grow the contact cluster ``tags[:count, CLUSTER]`` (moving as one at time t) until nothing joins.
+
+    Each round appends the spheres that join (:func:`scan_touching`), gives all members one
+    velocity and one a ω (:func:`granframe.engine.clusters.merge_rigid`; the energy removed is
+    booked as pair collisions) and starts their new segments, so that the next round judges the
+    neighbours against the cluster's new common motion. Marks the members; returns the size.
+    """
+    for q in range(count):
+        tags[tags[q, CLUSTER], IN_CLUSTER] = 1
+    while True:
+        total = scan_touching(P, tags, cell_head, cell_links, settings_int, bnd_params, ledger, count, t, rigid_only)
+        if total == count:
+            return count
+        count = total
+        e0 = 0.0
+        for q in range(count):
+            e0 += kinetic_energy(P, tags[q, CLUSTER])
+        merge_rigid(P, tags, CLUSTER, count)
+        for q in range(count):
+            k = tags[q, CLUSTER]
+            e0 -= kinetic_energy(P, k)
+            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, k, t)
+        ledger[LEDGER_PAIR] += e0
+
+
+@kernel
+def release_cluster(tags, count):
+    """Clear the members' marks (all 0 between events)."""
+    for q in range(count):
+        tags[tags[q, CLUSTER], IN_CLUSTER] = 0
+
+
 # ----------------------------------------------------------------------------- set-up
 
 
@@ -372,15 +476,23 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             e0 = kinetic_energy(P, i) + kinetic_energy(P, j)
             collision_pair(P, i, j, dx / r, dy / r, t, tlast, coll_params)
             ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
-            ci = collided(tags, tlast, settings, settings_int, i, t)
-            cj = collided(tags, tlast, settings, settings_int, j, t)
             begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
             begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
-            predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-            predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, j, t)
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, j)
-            if ci or cj:
+            tags[0, CLUSTER] = i
+            tags[1, CLUSTER] = j
+            size = 2
+            if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
+                size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
+                                    bnd_params, 2, t, False)
+                release_cluster(tags, size)
+            rapid = False
+            for q in range(size):
+                rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
+            for q in range(size):
+                k = tags[q, CLUSTER]
+                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
+                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
+            if rapid:
                 status = COLLAPSE
                 result_int[COLLAPSE_I] = i
                 result_int[COLLAPSE_J] = j
@@ -392,14 +504,27 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             result_int[LAST_J] = pred_i[i, PARTNER]
             advance(P, tags, ledger, i, t)
             nx, ny = boundary_wall_normal(P, i, pred_i[i, PARTNER], bnd_params)
-            e0 = kinetic_energy(P, i)
-            wallrule_wall(P, i, nx, ny, t, tlast, wall_params)
-            ledger[LEDGER_WALL] += e0 - kinetic_energy(P, i)
-            ci = collided(tags, tlast, settings, settings_int, i, t)
-            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
-            predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
-            if ci:
+            tags[0, CLUSTER] = i  # the sphere meets the wall with its contact cluster, as one body
+            size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
+                                bnd_params, 1, t, True)
+            release_cluster(tags, size)
+            e0 = 0.0
+            for q in range(size):
+                k = tags[q, CLUSTER]
+                e0 += kinetic_energy(P, k)
+                wallrule_wall(P, k, nx, ny, t, tlast, wall_params)
+                e0 -= kinetic_energy(P, k)
+            ledger[LEDGER_WALL] += e0
+            rapid = False
+            for q in range(size):
+                rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
+            for q in range(size):
+                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, tags[q, CLUSTER], t)
+            for q in range(size):  # predicted once every member's new segment has begun
+                k = tags[q, CLUSTER]
+                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
+                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
+            if rapid:
                 status = COLLAPSE
                 result_int[COLLAPSE_I] = i
                 result_int[COLLAPSE_J] = -1

@@ -3,7 +3,9 @@
 Every sphere is kept synchronised to the current time. At each step all candidate events are
 recomputed from scratch — every segment end, every wall contact, every pair — and the earliest is
 applied. No cells, no event queue, no invalidation. Kernels may be plain Python functions or numba
-functions (called from Python). The compiled scheduler must agree with it.
+functions (called from Python). The compiled scheduler must agree with it, contact clusters
+included (a sustained pair contact or a wall collision takes along the spheres that join it; see
+:mod:`granframe.engine.loop`), found here by looking at every sphere.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 
 from ..core import layout as L
 from ..core.roots import first_contact
+from .clusters import CLUSTER_TOUCHING, joins_cluster, merge_rigid, moving_as_one
 from ..physics.kernel_source import KernelSource
 from .scheduler import Scheduler
 from . import scheduler as S
@@ -90,6 +93,40 @@ class ReferenceScheduler(Scheduler):
         self.tend[i] = t + duration
         self.ledger[chan] += e0 - self._energy(i)
 
+    def _cluster(self, members, t, rigid_only):
+        """Grow the contact cluster ``members`` (moving as one at time t) until nothing joins; its spheres.
+
+        Each round adds every sphere that touches a member and joins it, then gives all one velocity
+        and one a ω (energy removed booked as pair collisions) and starts their segments anew.
+        """
+        P = self.P
+        members = list(members)
+        while True:
+            new = []
+            for m in members:
+                for k in range(P.shape[0]):
+                    if k in members or k in new:
+                        continue
+                    d = np.array(self.image(P[k, L.X] - P[m, L.X], P[k, L.Y] - P[m, L.Y], self.params[3]))
+                    if np.hypot(*d) > (P[k, L.RADIUS] + P[m, L.RADIUS]) * (1.0 + CLUSTER_TOUCHING):
+                        continue
+                    aw = P[[k, m], L.RADIUS, None] * P[[k, m], L.WX : L.WY + 1]
+                    dv = P[k, L.VX : L.VY + 1] - P[m, L.VX : L.VY + 1]
+                    da = P[k, L.AX : L.AY + 1] - P[m, L.AX : L.AY + 1]
+                    speed = np.abs(P[[k, m], L.VX : L.VY + 1]).sum()
+                    accel = np.abs(P[[k, m], L.AX : L.AY + 1]).sum()
+                    if joins_cluster(d[0], d[1], dv[0], dv[1], da[0], da[1], *(aw[0] - aw[1]), speed, accel,
+                                     rigid_only):
+                        new.append(k)
+            if not new:
+                return members
+            members += new
+            e0 = sum(self._energy(k) for k in members)
+            merge_rigid(P, np.array(members, dtype=np.int64)[:, None], 0, len(members))
+            self.ledger[L.LEDGER_PAIR] += e0 - sum(self._energy(k) for k in members)
+            for k in members:
+                self._begin(k, t)
+
     def _pair_time(self, i, j, t):
         """(earliest contact of i and j, both synchronised at t; time up to which that answer holds).
 
@@ -129,8 +166,9 @@ class ReferenceScheduler(Scheduler):
         hi = min(self.tend[i], self.tend[j]) - t
         if not hi > 0.0:
             return math.inf  # a segment ends now; the sphere is re-predicted after its end event
-        if c1 == 0.0 and c[0] <= 0.0 and hi < math.inf and 0.5 * np.hypot(*da) * hi**2 <= 1e-10 * sigma:
-            return math.inf  # touching, not approaching, could press in by < 1e-10 σ: no event (as compiled)
+        overlap = -c[0] / (sigma + np.hypot(*dr)) if c[0] <= 0.0 else 0.0
+        if c1 == 0.0 and c[0] <= 0.0 and hi < math.inf and 0.5 * np.hypot(*da) * hi**2 + overlap <= 1e-10 * sigma:
+            return math.inf  # touching, not approaching, overlap stays < 1e-10 σ: no event (as compiled)
         if c[3] == 0.0 and c[4] == 0.0 and c[1] >= 0.0:
             return math.inf
         if (c[3] != 0.0 or c[4] != 0.0) and hi == math.inf:
@@ -179,14 +217,19 @@ class ReferenceScheduler(Scheduler):
                 self.ledger[L.LEDGER_PAIR] += e0 - self._energy(i) - self._energy(j)
                 self.event_counts[L.EV_PAIR] += 1
                 hit = (i, j)
+                if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
+                    self._begin(i, t)
+                    self._begin(j, t)
+                    hit = tuple(self._cluster(hit, t, False))
             elif kind == "wall":
                 i, wall = who
                 nx, ny = self.wall_normal(P, i, wall, self.params[3])
-                e0 = self._energy(i)
-                self.wall_rule(P, i, nx, ny, t, self.tlast, self.params[1])
-                self.ledger[L.LEDGER_WALL] += e0 - self._energy(i)
+                hit = tuple(self._cluster([i], t, True))  # the sphere meets the wall with its cluster, as one body
+                e0 = sum(self._energy(k) for k in hit)
+                for k in hit:
+                    self.wall_rule(P, k, nx, ny, t, self.tlast, self.params[1])
+                self.ledger[L.LEDGER_WALL] += e0 - sum(self._energy(k) for k in hit)
                 self.event_counts[L.EV_WALL] += 1
-                hit = (i,)
             else:
                 (i,) = who
                 e0 = self._energy(i)
@@ -196,7 +239,7 @@ class ReferenceScheduler(Scheduler):
             for k in hit:
                 self.rapid[k] = self.rapid[k] + 1 if t - self.tlast[k] < self.collapse_dt else 0
                 self.tlast[k] = t
-            for k in (who if kind != "wall" else who[:1]):
+            for k in (hit if kind != "end" else who):
                 self._begin(k, t)
             if kind == "end":
                 name = L.EV_STOP if self.phase[who[0]] == L.REST else L.EV_SLIP_END

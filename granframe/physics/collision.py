@@ -3,9 +3,10 @@
 Both map pre- to post-collision velocities and horizontal spins with the projected impulse of
 :mod:`granframe.physics.impulse`; they differ only in how α (normal) and β (tangential
 restitution) are chosen for each collision. Both resolve sustained contacts (``t_contact``) alike:
-a pressed pair moves on as a rigid doublet (:func:`~granframe.physics.impulse.sustained_contact`),
-and a sphere pressed against a wall stops there or, with ``sustained_wall = "slide"``, keeps its
-motion along it (:func:`~granframe.physics.impulse.sustained_wall`).
+a pressed or multi-body pair contact becomes a rigid doublet, which the event loop extends to its
+contact cluster (:func:`~granframe.physics.impulse.sustained_contact`), and a sphere pressed against
+a wall stops there or, with ``sustained_wall = "slide"``, keeps its motion along it
+(:func:`~granframe.physics.impulse.sustained_wall`).
 """
 
 import math
@@ -29,8 +30,9 @@ from .impulse import (
 )
 
 #: the doc string of every rule's ``t_contact``
-T_CONTACT_DOC = ("sustained contacts: a pressed pair whose next bounce would come sooner than this moves on as a "
-                 "rigid doublet, a pressed sphere stops at (or slides along) a wall (0 disables)")
+T_CONTACT_DOC = ("sustained contacts: a pair pressed so that its next bounce would come sooner than this, or "
+                 "colliding again within it, moves on as one with its contact cluster; a pressed sphere stops at "
+                 "(or slides along) a wall (0 disables)")
 #: the doc string of every rule's ``sustained_wall``
 SUSTAINED_WALL_DOC = ("a sphere in sustained contact with a wall: 'stop' joins the wall (v = ω = 0); 'slide' keeps "
                       "its motion along it (the wall takes v·n and the spin ω·(ẑ × n) that rolls it into the wall)")
@@ -63,10 +65,12 @@ class ConstantRestitution(CollisionRule):
     ``beta = −1`` is a smooth collision (no tangential impulse), ``beta = +1`` perfectly rough.
     ``ConstantRestitution(1, -1)`` is elastic and conserves energy exactly.
     ``t_contact`` (s) — sustained contacts: a pair pressed together by the substrate so that its
-    next bounce would come sooner than this, or whose spheres both collided less than this ago,
-    moves on as a rigid doublet; a sphere pressed so against a wall stops there (see
-    :func:`granframe.physics.impulse.sustained_contact`). 0 disables it, and such contacts then end
-    in an :class:`~granframe.core.errors.InelasticCollapseError`.
+    next bounce would come sooner than this, or whose spheres both collided less than this ago
+    (pressed, or in a dissipative collision: a multi-body contact), moves on as one body together
+    with the touching spheres that approach it, are pressed against it or already move as one with
+    it (its contact cluster; see :func:`granframe.physics.impulse.sustained_contact` and
+    :mod:`granframe.engine.loop`); a sphere pressed so against a wall stops there. 0 disables it,
+    and such contacts then end in an :class:`~granframe.core.errors.InelasticCollapseError`.
     ``sustained_wall`` — what a sustained wall contact does where this rule acts at walls:
     ``"stop"`` (default) joins the wall (v = ω = 0), ``"slide"`` keeps the motion along it (the wall
     takes v·n and the spin about ẑ × n; :func:`granframe.physics.impulse.sustained_wall`).

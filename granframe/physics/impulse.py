@@ -132,42 +132,57 @@ def sustained_contact(P, i, j, nx, ny, vn_after, t_contact, t, tlast):
     """Merge a pair in sustained contact into a rigid doublet; True if it did.
 
     The model's collisions are instantaneous and binary, and each sphere feels its own substrate
-    acceleration. When these accelerations press a touching pair together (relative normal
-    acceleration A_n < 0), the pair is in a contact that lasts, which such a model cannot represent
-    and which otherwise gives an endless cascade of ever smaller bounces. It is treated as sustained
-    when the pressed pair would bounce back within ``t_contact`` (2 v_n'/|A_n| < t_contact), or when
-    both spheres already collided less than ``t_contact`` ago (a pressed multi-body contact, e.g. a
-    sphere squeezed between two others). ``t_contact`` (s) is the duration of a real contact
-    (~1e-5 s for steel). Nothing is merged unless the pair is pressed, so systems without substrate
-    forces are never affected (elastic collisions stay elastic).
+    acceleration. A real collision lasts ``t_contact`` (s; ~1e-5 s for steel), so two situations
+    are contacts that last, which binary collisions cannot represent and which otherwise give an
+    endless cascade of ever smaller bounces (an inelastic collapse):
 
-    The pair is given a common velocity (mass-weighted mean) and a common a ω (mean weighted by
-    I/a²), so it moves on as one rigid doublet under identical substrate forces. Linear momentum is
-    conserved, and so is angular momentum for equal radii (for unequal radii Σ (I/a) ω is); the
-    energy never increases. The accelerations used are those of the segments that led to the
-    collision (a pressed pair keeps being pressed). ``t_contact = 0`` disables the rule.
+    * **pressed**: the substrate accelerations press the touching pair together (relative normal
+      acceleration A_n < 0) and the rebound ``vn_after`` (m/s) would bring it back within
+      ``t_contact`` (2 v_n'/|A_n| < t_contact), or both spheres already collided less than
+      ``t_contact`` ago;
+    * **multi-body**: both spheres collided less than ``t_contact`` ago and the collision is
+      dissipative (v_n' < |v_n|): the collisions overlap in time and form one multi-body contact.
+      The sequence of binary collisions of such a contact converges to a common motion of its
+      spheres when it does not end by itself (the inelastic collapse); the contact is resolved at
+      once as that limit. Elastic collisions (v_n' = |v_n|) are never merged.
+
+    ``t_contact = 0`` disables both. The pair is given a common velocity (mass-weighted mean) and a
+    common a ω (mean weighted by I/a²), so that it moves on as one rigid doublet under identical
+    substrate forces (momenta Σ m v and Σ (I/a) ω kept, the energy never increased); the event loop
+    then extends that common motion to the spheres pressed against it or approaching it (a contact
+    cluster, :mod:`granframe.engine.clusters`). The accelerations used are those of the segments
+    that led to the collision.
     """
     if t_contact <= 0.0:
         return False
+    vn = (P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny
     an = (P[i, AX] - P[j, AX]) * nx + (P[i, AY] - P[j, AY]) * ny
-    if an >= 0.0:
-        return False
     recent = t - tlast[i] < t_contact and t - tlast[j] < t_contact
-    if not (recent or _pressed(an, vn_after, t_contact)):
+    pressed = an < 0.0 and (recent or 2.0 * vn_after < -an * t_contact)
+    multi_body = recent and vn_after < -vn
+    if not (pressed or multi_body):
         return False
+    _merge_two(P, i, j)
+    return True
+
+
+@kernel
+def _merge_two(P, i, j):
+    """One velocity (mass-weighted mean) and one a ω (mean weighted by I/a²) for spheres i and j, taken
+    relative to i (the two-sphere case of :func:`granframe.engine.clusters.merge_rigid`)."""
     mi = P[i, MASS]
     mj = P[j, MASS]
     ki = P[i, INERTIA] / P[i, RADIUS] ** 2
     kj = P[j, INERTIA] / P[j, RADIUS] ** 2
     for c in (VX, VY):
-        v = (mi * P[i, c] + mj * P[j, c]) / (mi + mj)
+        v = P[i, c] + mj * (P[j, c] - P[i, c]) / (mi + mj)
         P[i, c] = v
         P[j, c] = v
     for c in (WX, WY):
-        w = (ki * P[i, RADIUS] * P[i, c] + kj * P[j, RADIUS] * P[j, c]) / (ki + kj)
+        wi = P[i, RADIUS] * P[i, c]
+        w = wi + kj * (P[j, RADIUS] * P[j, c] - wi) / (ki + kj)
         P[i, c] = w / P[i, RADIUS]
         P[j, c] = w / P[j, RADIUS]
-    return True
 
 
 @kernel
