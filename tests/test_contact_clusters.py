@@ -13,6 +13,7 @@ References, none taken from the engine:
   own final state as a start), and runs in which merging pairs only (without clusters) gave event
   storms of 10⁵ events or a collapse at t = 1e-12 s. Each must now run 1 s with no collapse, overlaps
   below 1e-9 σ, a monotone ledger and a few thousand events, and end in a state the engine accepts;
+  likewise a touching row of nearly perfectly inelastic, rough spheres, which ground to a collapse;
 * the reference scheduler, which finds the clusters by looking at every sphere, on one of them;
 * elastic collisions are never merged: an elastic gas runs bit-identically with t_contact on or off.
 
@@ -177,6 +178,22 @@ def test_sustained_contact_runs_end_cleanly(case):
     sim.run(until=1.0)
     again = gf.Simulation(sim.state, sim.collision, sim.substrate, sim.boundary)
     assert again.n == sim.n
+
+
+@pytest.mark.parametrize("substrate", [{"type": "rolling_kinetic", "mu_r": 0.0025, "mu_k": 0.232}, {"type": "none"}])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_touching_row_of_nearly_perfectly_inelastic_rough_spheres(substrate, seed):
+    """11 spheres in a touching row, α = 0.01, β = 0.99: pair by pair they used to collapse at t ≈ 2e-13 s or
+    grind through 1.5e5–2.8e5 events in 0.05 s; as a cluster the row moves on as one body."""
+    soak = _soak()
+    p = {"index": 0, "seed": 0, "collision": {"type": "constant", "t_contact": 1e-5, "alpha": 0.01, "beta": 0.99},
+         "substrate": substrate, "periodic": False, "walls": {"type": "walls", "alpha": 0.5, "beta": 0.9},
+         "sides": 12.0, "radius": 0.0025, "unequal": False, "layout": "row", "n": 11, "state_seed": seed,
+         "speed": 0.3}
+    sim = soak.build(p)
+    sim.run(until=0.05)
+    assert sum(sim.event_counts.values()) < 200
+    assert abs(sim.ledger["balance"]) <= 1e-12 * sim.initial_energy
 
 
 def test_reference_scheduler_finds_the_same_clusters():
