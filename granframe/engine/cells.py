@@ -30,11 +30,16 @@ from granframe.engine.tables import (
 INF = math.inf
 
 
+#: most cells of a grid (its cell heads take 8 bytes each): larger boxes get cells wider than needed
+MAX_CELLS = 2**22
+
+
 def grid(size, max_radius, periodic, cell_factor=1.0):
-    """(ncx, ncy, width_x, width_y): the finest grid whose cells are ≥ ``cell_factor`` diameters wide (m)."""
+    """(ncx, ncy, width_x, width_y): the finest grid whose cells are ≥ ``cell_factor`` diameters wide (m)
+    and that has at most ``MAX_CELLS`` cells (wider cells in a box of more)."""
     out = []
     for axis, length in zip("xy", size):
-        nc = max(1, int(math.floor(length / (2.0 * max_radius * cell_factor))))
+        nc = max(1.0, math.floor(length / (2.0 * max_radius * cell_factor)))
         if periodic and nc < 3:
             raise ValueError(
                 f"periodic box: L{axis} = {length} m must be at least 3 diameters ({6 * max_radius} m) "
@@ -42,6 +47,14 @@ def grid(size, max_radius, periodic, cell_factor=1.0):
             )
         out.append(nc)
     ncx, ncy = out
+    if ncx * ncy > MAX_CELLS:
+        if not math.isfinite(ncx * ncy):
+            raise ValueError(f"boundary size: {tuple(size)} m is out of range for spheres of radius {max_radius} m")
+        shrink = math.sqrt(ncx * ncy / MAX_CELLS)
+        low = 3.0 if periodic else 1.0
+        ncx = max(low, math.floor(ncx / shrink))
+        ncy = max(low, min(math.floor(ncy / shrink), math.floor(MAX_CELLS / ncx)))
+    ncx, ncy = int(ncx), int(ncy)
     return ncx, ncy, size[0] / ncx, size[1] / ncy
 
 

@@ -34,6 +34,22 @@ def _check_size(inst, attribute, value):
                              f"allowed 0 < {name} < inf (m)")
 
 
+#: largest box side, in contact distances of the largest spheres: float64 positions then resolve
+#: ~1e-11 of a contact distance, below the event loop's overlap budget (1e-10)
+MAX_CONTACT_DISTANCES = 1e5
+
+
+def _check_resolvable(owner, size, radius):
+    """Refuse a box so large that float64 positions in it cannot resolve a contact (``size`` in m)."""
+    sigma = 2.0 * float(np.max(radius))
+    limit = MAX_CONTACT_DISTANCES * sigma
+    for name, side in zip(("Lx", "Ly"), size):
+        if side > limit:
+            raise ValueError(f"{type(owner).__name__}.size: {name} = {side!r} m is out of range: at most {limit:.6g} m "
+                             f"({MAX_CONTACT_DISTANCES:g} contact distances of spheres of diameter {sigma:g} m), so "
+                             "that float64 positions resolve a contact")
+
+
 def _check_inside_rectangle(positions, radius, size, periodic):
     lx, ly = size
     x = positions[:, 0]
@@ -182,6 +198,7 @@ class Walls(Rectangle):
         return self.wall_rule.conserves_energy
 
     def check_inside(self, positions, radius):
+        _check_resolvable(self, self.size, radius)
         _check_inside_rectangle(positions, radius, self.size, False)
 
 
@@ -224,6 +241,7 @@ class Periodic(Rectangle):
         return True
 
     def check_inside(self, positions, radius):
+        _check_resolvable(self, self.size, radius)
         _check_inside_rectangle(positions, radius, self.size, True)
         sigma = 2.0 * float(np.max(radius))
         for name, side in zip(("Lx", "Ly"), self.size):
