@@ -15,9 +15,11 @@ The trajectory's ``step`` is the frame's sampling index and ``time`` its exact t
 Units: each dataset has ``si_unit``; datasets whose unit MDAnalysis understands (``s``,
 ``m s-1``) also carry the H5MD ``unit`` attribute. Lengths do not: MDAnalysis rejects ``"m"``, so
 open granframe files with ``convert_units=False``. The file is written in HDF5's single-writer
-multiple-reader (SWMR) mode and flushed at every frame, so a killed run leaves a consistent file
-holding every finished frame (open such a file with :func:`open_run`, which falls back to a SWMR
-read). Every dataset carries HDF5's fletcher32 checksum and the stored config its SHA-256
+multiple-reader (SWMR) mode, one chunk per sample, so that a chunk holding a finished sample is
+never written again; each sample's values are flushed before its clock (``step``, ``time``), and a
+sample counts as written once its clock is. A killed run thus leaves a consistent file holding
+every finished frame, whatever moment the kill came (open such a file with :func:`open_run`, which
+falls back to a SWMR read; the one sample in flight, if any, is not read). Every dataset carries HDF5's fletcher32 checksum and the stored config its SHA-256
 (``parameters/config`` attribute ``sha256``); a truncated or damaged file is a one-line
 :class:`~granframe.io.integrity.DamagedFileError` within seconds.
 """
@@ -69,18 +71,19 @@ def _set_unit(dset, unit: str) -> None:
         dset.attrs["unit"] = unit
 
 
-def _extendable(group, name, shape, dtype, unit=None):
-    chunk_rows = max(1, min(1024, 65536 // max(1, int(np.prod(shape, dtype=np.int64)))))
-    chunks = (chunk_rows, *[min(s, 16384) for s in shape])
+def _extendable(group, name, shape, dtype, unit=None, fillvalue=None):
+    # one sample per chunk: appending never rewrites a chunk that holds a finished sample, so a
+    # write torn by a kill can damage only the sample in flight
+    chunks = (1, *[min(s, 16384) for s in shape])
     dset = group.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunks,
-                                fletcher32=True)
+                                fletcher32=True, fillvalue=fillvalue)
     if unit is not None:
         _set_unit(dset, unit)
     return dset
 
 
 def _clock(group):
-    step = _extendable(group, "step", (), np.int64)
+    step = _extendable(group, "step", (), np.int64, fillvalue=-1)  # -1: a sample whose clock is not written
     time = _extendable(group, "time", (), np.float64, "s")
     return step, time
 
@@ -227,12 +230,14 @@ class H5MDWriter:
         return cls(path, f, what)
 
     # ------------------------------------------------------------------ samples
-    @staticmethod
-    def _append(datasets, clock, k, t, values):
+    def _append(self, datasets, clock, k, t, values):
+        """Append sample k at time t (s): the values, flushed, then the clock, flushed."""
         for dset, value in zip(datasets, values):
             _append_row(dset, k, value)
-        for dset, value in zip(clock, (k, t)):  # the clock last: a reader sees complete samples only
+        self.file.flush()  # the values are on disk before the clock says the sample exists
+        for dset, value in zip(clock, (k, t)):
             _append_row(dset, k, value)
+        self.file.flush()
 
     def write_frame(self, sim) -> None:
         """Append the exact state at ``sim.time`` as the next frame and flush."""
@@ -255,7 +260,6 @@ class H5MDWriter:
         lx, ly = sim.boundary.size
         values.append(np.array([lx, ly, 2.0 * float(state.radius.max())]))
         self._append(self._frame, self._frame_clock, self.frames, sim.time, values)
-        self.file.flush()
         self.frames += 1
 
     def write_observables(self, sim) -> None:
@@ -269,7 +273,6 @@ class H5MDWriter:
         energy = [ledger["kinetic"], trans, rot, *(ledger[name] for name in L.LEDGER_NAMES), ledger["balance"]]
         events = [counts[name] for name in L.EVENT_NAMES]
         self._append(self._obs, self._obs_clock, self.samples, sim.time, [energy, phases, events])
-        self.file.flush()
         self.samples += 1
 
     def close(self, status: str = "finished", **attributes) -> None:
@@ -317,15 +320,35 @@ def reading(path):
 
 
 def _complete(f, group: str) -> int:
-    """Number of complete samples in a group (clock length, capped by every value dataset)."""
+    """Number of complete samples in a group.
+
+    The shortest extendable dataset bounds it. In a file whose writer never closed it (status
+    ``running``: a running or killed run) the last of those samples counts only if its clock reads
+    back as written (``step`` equal to its index, both clock rows passing their checksums): a run
+    killed while writing its clock leaves that one sample unfinished. Damage anywhere else, and any
+    damage in a closed file, is left to the read, which reports it.
+    """
     lengths = []
+    clocks = []
 
     def visit(name, obj):
         if isinstance(obj, h5py.Dataset) and obj.maxshape and obj.maxshape[0] is None:
             lengths.append(obj.shape[0])
+            if name.rsplit("/", 1)[-1] in ("step", "time"):
+                clocks.append(obj)
 
     f[group].visititems(visit)
-    return min(lengths) if lengths else 0
+    k = min(lengths) if lengths else 0
+    if k > 0 and f.attrs.get("status") == "running":
+        try:
+            written = all(int(c[k - 1]) == k - 1 for c in clocks if c.name.endswith("/step"))
+            for c in clocks:
+                c[k - 1]
+        except OSError:  # a torn clock chunk: the sample in flight
+            written = False
+        if not written:
+            k -= 1
+    return k
 
 
 def read_frames(path) -> dict:

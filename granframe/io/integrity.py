@@ -62,8 +62,8 @@ import sys, h5py
 def visit(name, obj):
     if isinstance(obj, h5py.Dataset):
         obj.shape, obj.dtype, dict(obj.attrs)
-        if obj.chunks is not None and obj.shape and obj.shape[0]:
-            obj[obj.shape[0] - 1]
+        if obj.chunks is not None and obj.shape and obj.shape[0] > 1:
+            obj[obj.shape[0] - 2]  # the last row may be a sample in flight when the writer was killed
 with h5py.File(sys.argv[1], "r", libver="latest", swmr=True) as f:
     dict(f.attrs)
     f.visititems(visit)
