@@ -18,10 +18,11 @@ Checked at ~30 sampling times and at the end:
 * hang: a run past the wall-clock limit;
 * collapse: an inelastic collapse in a run with sustained contacts or velocity-dependent
   restitution (with constant restitution and no sustained contacts it is an expected end, listed).
-  Velocity-dependent restitution without sustained contacts under a friction substrate is listed
-  as its own cause: a pair pressed together by the substrate bounces with v_{k+1} = e(v_k) v_k,
-  e(v) = 1 − (1 − e0)(v/v0)^{3/4}, so v_k ~ k^{−4/3} and the bounce times 2 v_k/|A_n| sum to a
-  finite time: the model's own collapse, which only sustained contacts (t_contact > 0) end;
+  Each collapse is listed with what pressed its spheres together, measured in the state at the
+  collapse (:func:`collapse_geometry`): a wall, the substrate, or nothing (free flight). Spheres
+  pressed together bounce with v_{k+1} = e(v_k) v_k; with e(v) = 1 − (1 − e0)(v/v0)^{3/4} that is
+  v_k ~ k^{−4/3}, and the bounce times 2 v_k/|A_n| sum to a finite time: velocity-dependent
+  restitution without sustained contacts (t_contact = 0) collapses too, and the page counts it;
 * error: any other exception, by cause.
   A start the API refuses with a clear error (a periodic box below its smallest allowed side) is
   listed by cause but is no failure.
@@ -206,6 +207,7 @@ def run_checked(p: dict, until: float) -> dict:
         sample(sim)
     except gf.InelasticCollapseError as exc:
         out["error"] = f"collapse: {str(exc).split(':')[0]}"
+        out["geometry"] = collapse_geometry(sim, exc.particles)
     except (ValueError, RuntimeError, FloatingPointError) as exc:
         out["error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())[:160]}"
     kinetic = np.array(track["kinetic"])
@@ -219,6 +221,33 @@ def run_checked(p: dict, until: float) -> dict:
     out["final"] = sim.state.table.tobytes()
     out["wall"] = time.perf_counter() - t0
     return out
+
+
+def collapse_geometry(sim, particles) -> str:
+    """What keeps the collapsing spheres together, measured in the state at the collapse.
+
+    * a wall: one of them touches a wall (within 1e-6 of its radius), or the collapse is at a wall;
+    * the substrate: a pair whose relative normal acceleration presses it together;
+    * free flight: neither (the classic collapse of three or more spheres).
+    """
+    from granframe.core import layout as L
+
+    table = sim.state.table
+    i, j = particles[0], (particles[1] if len(particles) > 1 else -1)
+    size = np.asarray(sim.boundary.size, dtype=float)
+    if not sim.boundary.periodic:
+        for k in (i, j):
+            if k >= 0:
+                x = table[k, [L.X, L.Y]]
+                if np.min(np.concatenate([x, size - x])) <= table[k, L.RADIUS] * (1.0 + 1e-6) or j < 0:
+                    return "a sphere pressed against a wall"
+    if j < 0:
+        return "a sphere pressed against a wall"
+    d = table[j, [L.X, L.Y]] - table[i, [L.X, L.Y]]
+    if sim.boundary.periodic:
+        d -= size * np.round(d / size)
+    normal_acceleration = float((table[j, [L.AX, L.AY]] - table[i, [L.AX, L.AY]]) @ (d / np.hypot(*d)))
+    return "a pair pressed together by the substrate" if normal_acceleration < 0 else "spheres in free flight"
 
 
 def _worker(conn):
@@ -281,12 +310,6 @@ def _may_collapse(p: dict) -> bool:
     return p["collision"]["type"] == "constant" and p["collision"]["t_contact"] == 0.0
 
 
-def _pressed_without_sustained_contacts(p: dict) -> bool:
-    """Velocity-dependent restitution, no sustained contacts, a substrate that can press pairs together."""
-    return (p["collision"]["type"] == "velocity_dependent" and p["collision"]["t_contact"] == 0.0
-            and p["substrate"]["type"] != "none")
-
-
 def verdicts(r: dict) -> list[str]:
     """The checks run ``r`` failed."""
     bad = []
@@ -342,8 +365,9 @@ def _line(r: dict) -> str:
     what = (f"{p['collision']['type']}{'+tc' if p['collision']['t_contact'] else ''}/{p['substrate']['type']}/"
             f"{box}/{p['layout']}/n={p['n']}{'/unequal' if p['unequal'] else ''}")
     verdict = ", ".join(r["failed"]) or "ok"
+    geometry = f" ({r['geometry']})" if "geometry" in r else ""
     return (f"run {p['seed']}:{p['index']:4d} {what:70s} events {r['events']:>9d} wall {r.get('wall', 0):6.2f} s "
-            f"overlap {r['overlap']:.1e} {verdict} {r['error'][:90]}")
+            f"overlap {r['overlap']:.1e} {verdict} {r['error'][:90]}{geometry}")
 
 
 # ----------------------------------------------------------------------------- the page
@@ -353,6 +377,26 @@ def _cause(error: str) -> str:
     """An error message without its numbers (one row per cause on the page)."""
     text = re.sub(r"\([^)]*\d[^)]*\)", "(…)", error.split(" at t")[0])
     return re.sub(r"[-+]?\d[\d.e+-]*", "…", text)[:110]
+
+
+def _collapse_summary(results: list[dict]) -> list[str]:
+    """Collapses counted in the two classes of runs the soak requires to end without one."""
+    def collapsed(rs):
+        return sum(1 for r in rs if r["error"].startswith("collapse"))
+
+    started = [r for r in results if not r["error"].startswith(("refused", "layout"))]
+    sustained = [r for r in started if r["params"]["collision"]["t_contact"] > 0]
+    vd = [r for r in started if r["params"]["collision"]["type"] == "velocity_dependent"]
+    vd_off = [r for r in vd if r["params"]["collision"]["t_contact"] == 0]
+    return ["## Collapses", "",
+            f"Runs with sustained contacts (t_contact > 0): {collapsed(sustained)} collapses in {len(sustained)} runs. "
+            f"Runs with velocity-dependent restitution: {collapsed(vd)} collapses in {len(vd)} runs, "
+            f"{collapsed(vd_off)} of them in the {len(vd_off)} runs without sustained contacts (t_contact = 0). "
+            "The velocity dependence, e(v) = 1 − (1 − e0)(v/v0)^{3/4}, does not end the bounces of spheres pressed "
+            "together (by the substrate, or against a wall): v_{k+1} = e(v_k) v_k gives v_k ~ k^{−4/3}, and the "
+            "bounce times 2 v_k/|A_n| sum to a finite time, so the model itself collapses; only sustained contacts "
+            "end such a cascade. What pressed each collapsing pair is measured at the collapse "
+            "(`collapse_geometry` in benchmarks/soak.py).", ""]
 
 
 def markdown(results: list[dict], seed: int, until: float, time_limit: float) -> str:
@@ -384,14 +428,15 @@ def markdown(results: list[dict], seed: int, until: float, time_limit: float) ->
     for r in results:
         if r["error"]:
             cause = _cause(r["error"])
-            if cause.startswith("collapse") and _may_collapse(r["params"]):
-                cause += " (constant restitution, no sustained contacts: an expected end)"
-            elif cause.startswith("collapse") and _pressed_without_sustained_contacts(r["params"]):
-                cause += (" (velocity-dependent restitution without sustained contacts, pairs pressed by the "
-                          "substrate: a finite-time collapse of the model, see benchmarks/soak.py)")
-            elif cause.startswith("collapse"):
-                cause += " with sustained contacts or velocity-dependent restitution"
+            if cause.startswith("collapse"):
+                c = r["params"]["collision"]
+                rule = c["type"].replace("_", "-")
+                cause += (f", {rule} restitution {'with' if c['t_contact'] else 'without'} sustained contacts: "
+                          f"{r.get('geometry', 'not measured')}")
+                if _may_collapse(r["params"]):
+                    cause += " (an expected end)"
             errors.setdefault(cause, []).append(r["index"])
+    lines += _collapse_summary(results)
     if errors:
         lines += ["## Runs that ended in an error, by cause", "", "| cause | runs |", "| --- | --- |"]
         for cause, idx in sorted(errors.items(), key=lambda kv: -len(kv[1])):

@@ -220,12 +220,31 @@ os._exit(0)  # killed: the file stays marked open for writing
 """
 
 
+def _stored_spans(path):
+    """(offset, size, name) of every stored chunk and contiguous dataset of ``path``, by offset."""
+    spans = []
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset) and obj.chunks:
+            for c in range(obj.id.get_num_chunks()):
+                info = obj.id.get_chunk_info(c)
+                spans.append((info.byte_offset, info.size, name))
+        elif isinstance(obj, h5py.Dataset) and obj.id.get_offset() is not None:
+            spans.append((obj.id.get_offset(), obj.id.get_storage_size(), name))
+
+    with h5py.File(path, "r") as f:
+        f.visititems(visit)
+    return sorted(spans)
+
+
 @pytest.mark.parametrize("fraction", [0.3, 0.6, 0.95])
 def test_corrupted_run_file_is_a_quick_one_line_error_naming_it(tmp_path, finished, fraction):
+    """Damage to stored data, wherever it lies in the file (bytes HDF5 left unused cannot matter)."""
     bad = tmp_path / "run.h5"
     data = bytearray(finished.read_bytes())
-    at = int(len(data) * fraction)
-    data[at:at + 64] = bytes(b ^ 0x5A for b in data[at:at + 64])
+    spans = _stored_spans(finished)
+    at, size, _ = next(span for span in spans if span[0] >= len(data) * fraction * 0.999 or span is spans[-1])
+    data[at:at + size] = bytes(b ^ 0x5A for b in data[at:at + size])
     bad.write_bytes(bytes(data))
     for args in (("info", bad), ("plot", bad, "--out", tmp_path / "fig"), ("export", bad, "--out", tmp_path / "x.xyz")):
         t0 = time.monotonic()

@@ -19,9 +19,10 @@ multiple-reader (SWMR) mode, one chunk per sample, so that a chunk holding a fin
 never written again; each sample's values are flushed before its clock (``step``, ``time``), and a
 sample counts as written once its clock is. A killed run thus leaves a consistent file holding
 every finished frame, whatever moment the kill came (open such a file with :func:`open_run`, which
-falls back to a SWMR read; the one sample in flight, if any, is not read). Every dataset carries HDF5's fletcher32 checksum and the stored config its SHA-256
-(``parameters/config`` attribute ``sha256``); a truncated or damaged file is a one-line
-:class:`~granframe.io.integrity.DamagedFileError` within seconds.
+falls back to a SWMR read; the one sample in flight, if any, is not read). Every dataset carries
+HDF5's fletcher32 checksum and the stored config its SHA-256 (``parameters/config`` attribute
+``sha256``); a truncated or damaged file is a one-line :class:`~granframe.io.integrity.DamagedFileError`
+within seconds.
 """
 
 from __future__ import annotations
