@@ -97,13 +97,29 @@ def print_row(r):
           f"stale={r['stale']:.3f}  wall={r['wall']:.3f} s  cpu={r['cpu']:.3f} s  {r['extra']}", flush=True)
 
 
-def bench_disks(n, repeats):
-    sim = elastic_disks(n)
-    sim.run(max_events=20 * n)  # melt the lattice
-    window = max(200_000, 2 * n)
-    r = median_row([row("elastic disks", n, *timed(sim, max_events=window)) for _ in range(repeats)])
-    print_row(r)
-    return r
+def bench_disks(sizes, repeats):
+    """Elastic disks of every size, their windows taken in turn (size after size, ``repeats`` rounds).
+
+    The host's speed drifts over minutes; taking the sizes round-robin spreads each size's windows
+    over the whole measurement instead of one stretch of it. Each row has the median and the range.
+    """
+    sims = {}
+    for n in sizes:
+        sims[n] = elastic_disks(n)
+        sims[n].run(max_events=20 * n)  # melt the lattice
+    windows = {n: [] for n in sizes}
+    for _ in range(repeats):
+        for n in sizes:
+            windows[n].append(row("elastic disks", n, *timed(sims[n], max_events=max(200_000, 2 * n))))
+    out = []
+    for n in sizes:
+        r = median_row(windows[n])
+        r["pairs/s min"] = min(w["pairs/s"] for w in windows[n])
+        r["pairs/s max"] = max(w["pairs/s"] for w in windows[n])
+        r["extra"] = f"pairs/s over {repeats} windows {r['pairs/s min']:.3e} - {r['pairs/s max']:.3e}"
+        print_row(r)
+        out.append(r)
+    return out
 
 
 def bench_friction(n, repeats):
@@ -204,14 +220,21 @@ def markdown(rows, startup, load, path, args):
         f"area fraction {PAPER_PHI:.3f} (the box grows with N), thermalised start (about 1000 elastic collisions per "
         "sphere, not timed in the rates), run to rest; medians over seeds. *Events* include cell crossings and "
         "discarded (stale) predictions; *pair collisions* count only those. Rates are per second of wall clock and, "
-        "beside them, per second of the process's CPU time (the machine is shared: when the load average exceeds "
-        "its cores, the wall-clock rates measure the sharing, the CPU-time rates the code).",
+        "beside them, per second of the process's CPU time. This host is a virtual machine whose speed drifts: "
+        "at load below 1, four runs of the N = 1024 and 65536 windows within five minutes gave 6.2e5 – 1.13e6 and "
+        "1.6e5 – 3.5e5 pair collisions/s. The elastic-disk windows are therefore taken size after size in turn, "
+        "and the range over windows is shown. The CPU-time rates are no cleaner: at load 5.6 they were up to 2× "
+        "the idle wall rates. Comparisons with another code are made only in interleaved runs (A B A B).",
         "",
         "| system | N | events/s | pair collisions/s | events/s (CPU) | pair collisions/s (CPU) | ns/event "
         "| events/collision | crossings | stale | wall s | CPU s |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     lines += [fmt.format(**r) for r in rows]
+    spread = [r for r in rows if "pairs/s min" in r]
+    if spread:
+        lines += ["", "Elastic disks, pair collisions/s over the windows (min – max): " + "; ".join(
+            f"N = {r['n']}: {r['pairs/s min']:.3g} – {r['pairs/s max']:.3g}" for r in spread) + "."]
     if any(r["system"] == "paper friction" for r in rows):
         lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
                                                           if r["system"] == "paper friction") + "."]
@@ -264,7 +287,7 @@ def main():
     print(f"{machine()}; commit {commit()}; load {load}")
     elastic_disks(64).run(max_events=10)  # compile or load the loops before timing
     paper_friction(20).run(max_events=10)
-    rows = [bench_disks(n, args.repeats) for n in args.sizes]
+    rows = bench_disks(args.sizes, args.repeats)
     rows += [bench_friction(n, args.repeats) for n in args.friction]
     startup = None if args.no_startup else bench_startup(args.repeats)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
