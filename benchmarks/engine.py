@@ -146,6 +146,8 @@ import sys, time
 t0 = time.perf_counter()
 import granframe as gf
 t1 = time.perf_counter()
+import numba.np.arraymath  # what numba's first compiled call loads: its numpy registries and BLAS check
+t2 = time.perf_counter()
 st = gf.lattice_state(50, seed=1)
 if sys.argv[1] == "paper":
     physics = gf.VelocityDependentRestitution(), gf.RollingKineticFriction()
@@ -153,7 +155,7 @@ else:  # another composition: what one more costs once the shared kernels are ca
     physics = gf.ConstantRestitution(0.9, -0.5), gf.RollingFriction()
 sim = gf.Simulation(st, *physics, gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
 sim.run(max_events=100)
-print(t1 - t0, time.perf_counter() - t1)
+print(t1 - t0, t2 - t1, time.perf_counter() - t2)
 """
 
 
@@ -168,7 +170,7 @@ def bench_startup(repeats):
                              check=True)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
-        return time.perf_counter() - w, cpu, float(out.stdout.split()[0])
+        return time.perf_counter() - w, cpu, *map(float, out.stdout.split()[:2])
 
     colds, more, warms = [], [], []
     for _ in range(max(1, repeats // 2)):
@@ -179,10 +181,11 @@ def bench_startup(repeats):
             warms += [once(env, "paper") for _ in range(repeats)]
     med = [tuple(statistics.median(x[k] for x in runs) for k in range(2)) for runs in (colds, more, warms)]
     imp = statistics.median(w[2] for w in warms)
+    registries = statistics.median(w[3] for w in warms)
     print(f"start-up (wall s, CPU s): cold process {med[0][0]:.1f}, {med[0][1]:.1f}; one more composition "
-          f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s)",
-          flush=True)
-    return med[0], med[1], med[2], imp
+          f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s, "
+          f"numba's registries {registries:.2f} s)", flush=True)
+    return med[0], med[1], med[2], imp, registries
 
 
 def machine() -> str:
@@ -239,12 +242,13 @@ def markdown(rows, startup, load, path, args):
         lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
                                                           if r["system"] == "paper friction") + "."]
     if startup:
-        cold, more, warm, imp = startup
+        cold, more, warm, imp, registries = startup
         lines += ["", f"Start-up (fresh processes; wall s, CPU s): the paper's composition compiled with empty caches "
                       f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
                       f"composition, the shared kernels cached, {more[0]:.1f} s, {more[1]:.1f} s; a process that loads "
                       f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` is "
-                      f"{imp:.2f} s."]
+                      f"{imp:.2f} s and numba's registries, which its first compiled call loads (`numba.np.arraymath`, "
+                      f"whose BLAS check imports `scipy.linalg`), {registries:.2f} s."]
     lines += ["", "## Against the targets (issue 8)", "",
               "| target | measured | met? |", "| --- | --- | --- |"]
     def verdict(value, want, at_most=False):
