@@ -305,7 +305,8 @@ def scan_touching(P, tags, cell_head, cell_links, settings_int, bnd_params, ledg
     """Append to the cluster every sphere touching one of its first ``count`` members that joins it.
 
     The members move as one at time t (s); a sphere joins as judged by
-    :func:`granframe.engine.clusters.joins_cluster` and is moved to time t. Returns the new size.
+    :func:`granframe.engine.clusters.joins_cluster` (``rigid_only`` 0 or 1) and is moved to time t.
+    Returns the new size.
     """
     n = P.shape[0]
     ncx = settings_int[NCX]
@@ -357,6 +358,8 @@ def grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, setting
     velocity and one a ω (:func:`granframe.engine.clusters.merge_rigid`; the energy removed is
     booked as pair collisions) and starts their new segments, so that the next round judges the
     neighbours against the cluster's new common motion. Marks the members; returns the size.
+    Callers pass ``count`` and ``rigid_only`` as int64 values, never literals, so that numba
+    compiles one version of it and of :func:`scan_touching`, not one per literal.
     """
     for q in range(count):
         tags[tags[q, CLUSTER], IN_CLUSTER] = 1
@@ -483,7 +486,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             size = 2
             if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
                 size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
-                                    bnd_params, 2, t, False)
+                                    bnd_params, np.int64(2), t, np.int64(0))
                 release_cluster(tags, size)
             rapid = False
             for q in range(size):
@@ -506,7 +509,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             nx, ny = boundary_wall_normal(P, i, pred_i[i, PARTNER], bnd_params)
             tags[0, CLUSTER] = i  # the sphere meets the wall with its contact cluster, as one body
             size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
-                                bnd_params, 1, t, True)
+                                bnd_params, np.int64(1), t, np.int64(1))
             release_cluster(tags, size)
             e0 = 0.0
             for q in range(size):
