@@ -226,8 +226,8 @@ def markdown(rows, startup, load, path, args):
         "beside them, per second of the process's CPU time. This host is a virtual machine whose speed drifts: "
         "at load below 1, four runs of the N = 1024 and 65536 windows within five minutes gave 6.2e5 – 1.13e6 and "
         "1.6e5 – 3.5e5 pair collisions/s. The elastic-disk windows are therefore taken size after size in turn, "
-        "and the range over windows is shown. The CPU-time rates are no cleaner: at load 5.6 they were up to 2× "
-        "the idle wall rates. Comparisons with another code are made only in interleaved runs (A B A B).",
+        "and the range over windows is shown; rates from different hours are not comparable, and comparisons with "
+        "another code are made only in interleaved runs (A B A B).",
         "",
         "| system | N | events/s | pair collisions/s | events/s (CPU) | pair collisions/s (CPU) | ns/event "
         "| events/collision | crossings | stale | wall s | CPU s |",
