@@ -239,7 +239,7 @@ def collapse_geometry(sim, particles) -> str:
         for k in (i, j):
             if k >= 0:
                 x = table[k, [L.X, L.Y]]
-                if np.min(np.concatenate([x, size - x])) <= table[k, L.RADIUS] * (1.0 + 1e-6) or j < 0:
+                if np.min(np.concatenate([x, size - x])) <= table[k, L.RADIUS] * (1.0 + 1e-6):
                     return "a sphere pressed against a wall"
     if j < 0:
         return "a sphere pressed against a wall"
