@@ -237,16 +237,21 @@ def _stored_spans(path):
     return sorted(spans)
 
 
-@pytest.mark.parametrize("fraction", [0.3, 0.6, 0.95])
-def test_corrupted_run_file_is_a_quick_one_line_error_naming_it(tmp_path, finished, fraction):
-    """Damage to stored data, wherever it lies in the file (bytes HDF5 left unused cannot matter)."""
+@pytest.mark.parametrize("group, fraction", [("particles/trajectory", 0.3), ("particles/trajectory", 0.6),
+                                             ("particles/trajectory", 0.95), ("observables", 0.5)])
+def test_corrupted_run_file_is_a_quick_one_line_error_naming_it(tmp_path, finished, group, fraction):
+    """Damage to stored data wherever it lies in the file (bytes HDF5 left unused cannot matter), in every
+    command that reads it: the trajectory is read by all, the observables by info and plot."""
     bad = tmp_path / "run.h5"
     data = bytearray(finished.read_bytes())
-    spans = _stored_spans(finished)
+    spans = [span for span in _stored_spans(finished) if span[2].startswith(group)]
     at, size, _ = next(span for span in spans if span[0] >= len(data) * fraction * 0.999 or span is spans[-1])
     data[at:at + size] = bytes(b ^ 0x5A for b in data[at:at + size])
     bad.write_bytes(bytes(data))
-    for args in (("info", bad), ("plot", bad, "--out", tmp_path / "fig"), ("export", bad, "--out", tmp_path / "x.xyz")):
+    commands = [("info", bad), ("plot", bad, "--out", tmp_path / "fig")]
+    if group == "particles/trajectory":
+        commands.append(("export", bad, "--out", tmp_path / "x.xyz"))
+    for args in commands:
         t0 = time.monotonic()
         _one_line_error(_cli(*args), "run.h5", "damaged")
         assert time.monotonic() - t0 < 60, args

@@ -1,9 +1,11 @@
-"""A run killed at any moment keeps every finished sample: one chunk per sample, values before clock.
+"""A run killed at any moment keeps every finished sample.
 
-A kill can interrupt the writer at three points of an append: after the values' rows were added
-but before the clock's, in the middle of writing the clock, or after. The files below are made in
-those states by hand (rows added, bytes of one chunk damaged) and must read back as the samples
-before the one in flight; damage to a finished sample is still an error.
+A chunk that appending rewrites fits in one page at a page-aligned address (the kernel writes it
+whole or not at all); larger rows get a chunk each, written once; each sample's values are flushed
+before its clock. A kill can therefore leave the values of the sample in flight without its clock,
+or its clock half written (one clock row, the other still at its fill value). The files below are
+made in those states by hand and must read back as the samples before the one in flight; damage
+to a finished sample is still an error.
 """
 
 import h5py
@@ -56,18 +58,32 @@ def _append_rows(path, names, k):
             dset[k] = np.full(dset.shape[1:], 7.0) if dset.ndim > 1 else k
 
 
-def test_every_extendable_dataset_has_one_sample_per_chunk(finished):
+def test_rewritten_chunks_fit_one_aligned_page_and_larger_rows_are_written_once(finished, tmp_path):
+    from granframe.io.h5md import PAGE
+
     seen = []
 
     def visit(name, obj):
         if isinstance(obj, h5py.Dataset) and obj.maxshape and obj.maxshape[0] is None:
             seen.append(name)
-            assert obj.chunks[0] == 1 and obj.fletcher32, name
+            assert obj.fletcher32, name
+            for c in range(obj.id.get_num_chunks()):
+                info = obj.id.get_chunk_info(c)
+                if obj.chunks[0] > 1:  # rewritten while samples are appended: one whole page
+                    assert info.size <= PAGE and info.byte_offset % PAGE == 0, (name, info)
 
     with h5py.File(finished, "r") as f:
         f.visititems(visit)
         assert f["particles/trajectory/box/edges/step"].fillvalue == -1
+        assert np.isnan(f["particles/trajectory/box/edges/time"].fillvalue)
+        assert f["observables/energy/value"].chunks[0] > 1
     assert len(seen) >= 10
+    big = tmp_path / "big.h5"  # 400 spheres: a frame does not fit a page, one chunk per frame
+    W.run({**SMALL, "particles": {"n": 400, "initial": {"kind": "lattice"}}, "boundary": {
+        "type": "walls", "size": [0.2, 0.2], "alpha": 0.9, "beta": -0.85}, "run": {"until": 0.02},
+        "output": {"every": 0.01}}, big, quiet=True)
+    with h5py.File(big, "r") as f:
+        assert f["particles/trajectory/position/value"].chunks[0] == 1
 
 
 def test_values_written_but_clock_not_is_the_sample_in_flight(tmp_path, finished):
@@ -81,15 +97,16 @@ def test_values_written_but_clock_not_is_the_sample_in_flight(tmp_path, finished
     np.testing.assert_array_equal(got["position"], ref["position"])
 
 
-def test_a_clock_torn_by_a_kill_drops_only_its_own_sample(tmp_path, finished):
+def test_a_half_written_clock_drops_only_its_own_sample(tmp_path, finished):
     ref = h5md.read_frames(finished)
     obs = h5md.read_observables(finished)
     k = len(ref["time"])
     killed = _as_killed(finished, tmp_path / "run.h5")
     traj = h5md.TRAJECTORY
     values = [f"{traj}/{name}/value" for name in ("position", "velocity", "spin", "phase") if name in ref]
-    _append_rows(killed, [*values, f"{traj}/box/edges/value", f"{traj}/box/edges/step", f"{traj}/box/edges/time"], k)
-    _damage_chunk(killed, f"{traj}/box/edges/time", k)  # the clock's write was torn
+    _append_rows(killed, [*values, f"{traj}/box/edges/value", f"{traj}/box/edges/step"], k)
+    with h5py.File(killed, "r+") as f:  # the step row reached the disk, the time row did not
+        f[f"{traj}/box/edges/time"].resize(k + 1, axis=0)
     got = h5md.read_frames(killed)
     assert len(got["time"]) == k
     np.testing.assert_array_equal(got["time"], ref["time"])

@@ -15,11 +15,14 @@ The trajectory's ``step`` is the frame's sampling index and ``time`` its exact t
 Units: each dataset has ``si_unit``; datasets whose unit MDAnalysis understands (``s``,
 ``m s-1``) also carry the H5MD ``unit`` attribute. Lengths do not: MDAnalysis rejects ``"m"``, so
 open granframe files with ``convert_units=False``. The file is written in HDF5's single-writer
-multiple-reader (SWMR) mode, one chunk per sample, so that a chunk holding a finished sample is
-never written again; each sample's values are flushed before its clock (``step``, ``time``), and a
-sample counts as written once its clock is. A killed run thus leaves a consistent file holding
-every finished frame, whatever moment the kill came (open such a file with :func:`open_run`, which
-falls back to a SWMR read; the one sample in flight, if any, is not read). Every dataset carries
+multiple-reader (SWMR) mode. A chunk that is rewritten as samples are appended (rows smaller than
+a page) fits in one 4 KiB page at a page-aligned address, so the kernel writes it whole or not at
+all, however a kill interrupts the process; larger rows get one chunk each, written once. Each
+sample's values are flushed before its clock (``step``, ``time``), and a sample counts as written
+once both clock rows are (unwritten rows read as the fill values −1 and NaN). A killed run thus
+leaves a consistent file holding every finished frame, whatever moment the kill came (open such a
+file with :func:`open_run`, which falls back to a SWMR read; the one sample in flight, if any, is
+not read). Every dataset carries
 HDF5's fletcher32 checksum and the stored config its SHA-256 (``parameters/config`` attribute
 ``sha256``); a truncated or damaged file is a one-line :class:`~granframe.io.integrity.DamagedFileError`
 within seconds.
@@ -72,10 +75,28 @@ def _set_unit(dset, unit: str) -> None:
         dset.attrs["unit"] = unit
 
 
+#: bytes of a page: a chunk rewritten while samples are appended fits in one, at a page-aligned address
+PAGE = 4096
+#: the fletcher32 checksum HDF5 appends to every chunk (bytes)
+CHECKSUM_BYTES = 4
+
+
+def _chunks(shape, dtype) -> tuple:
+    """Chunk shape of an extendable dataset with rows of ``shape``: as many rows as fit a page with
+    their checksum, or one row (split along the particles beyond 16384) when a row does not fit."""
+    row = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+    if row + CHECKSUM_BYTES <= PAGE:
+        return ((PAGE - CHECKSUM_BYTES) // max(row, 1), *shape)
+    return (1, *[min(s, 16384) for s in shape])
+
+
+def _new_file(path) -> h5py.File:
+    """A new run file whose chunks of half a page or more start at page boundaries."""
+    return h5py.File(path, "w", libver="latest", alignment_threshold=PAGE // 2, alignment_interval=PAGE)
+
+
 def _extendable(group, name, shape, dtype, unit=None, fillvalue=None):
-    # one sample per chunk: appending never rewrites a chunk that holds a finished sample, so a
-    # write torn by a kill can damage only the sample in flight
-    chunks = (1, *[min(s, 16384) for s in shape])
+    chunks = _chunks(shape, dtype)
     dset = group.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunks,
                                 fletcher32=True, fillvalue=fillvalue)
     if unit is not None:
@@ -85,7 +106,7 @@ def _extendable(group, name, shape, dtype, unit=None, fillvalue=None):
 
 def _clock(group):
     step = _extendable(group, "step", (), np.int64, fillvalue=-1)  # -1: a sample whose clock is not written
-    time = _extendable(group, "time", (), np.float64, "s")
+    time = _extendable(group, "time", (), np.float64, "s", fillvalue=np.nan)
     return step, time
 
 
@@ -165,7 +186,7 @@ class H5MDWriter:
         completed is removed, so no half-made file blocks a rerun.
         """
         path = Path(path)
-        f = h5py.File(path, "w", libver="latest")
+        f = _new_file(path)
         try:
             cls._lay_out(f, sim, what, config_text, parameters, attributes or {})
         except BaseException:
@@ -325,9 +346,9 @@ def _complete(f, group: str) -> int:
 
     The shortest extendable dataset bounds it. In a file whose writer never closed it (status
     ``running``: a running or killed run) the last of those samples counts only if its clock reads
-    back as written (``step`` equal to its index, both clock rows passing their checksums): a run
-    killed while writing its clock leaves that one sample unfinished. Damage anywhere else, and any
-    damage in a closed file, is left to the read, which reports it.
+    back as written (``step`` equal to its index, ``time`` not the fill value NaN): a run killed
+    while writing its clock leaves that one sample unfinished. Damage is left to the read, which
+    reports it.
     """
     lengths = []
     clocks = []
@@ -341,12 +362,8 @@ def _complete(f, group: str) -> int:
     f[group].visititems(visit)
     k = min(lengths) if lengths else 0
     if k > 0 and f.attrs.get("status") == "running":
-        try:
-            written = all(int(c[k - 1]) == k - 1 for c in clocks if c.name.endswith("/step"))
-            for c in clocks:
-                c[k - 1]
-        except OSError:  # a torn clock chunk: the sample in flight
-            written = False
+        last = [c[k - 1] for c in clocks]
+        written = all(int(v) == k - 1 if c.name.endswith("/step") else not np.isnan(v) for c, v in zip(clocks, last))
         if not written:
             k -= 1
     return k
@@ -448,7 +465,7 @@ def truncate(path, frames: int, samples: int) -> None:
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with reading(path) as src, h5py.File(tmp, "w", libver="latest") as dst:
+    with reading(path) as src, _new_file(tmp) as dst:
         for key, value in src.attrs.items():
             dst.attrs[key] = value
         for key in src:
