@@ -162,7 +162,8 @@ print(t1 - t0, t2 - t1, time.perf_counter() - t2)
 def bench_startup(repeats):
     """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
     caches, one more composition compiled once the shared kernels are cached, a process that loads
-    everything from the cache; and the import time (wall s) of that last process."""
+    everything from the cache; and, in that last process, the wall seconds of ``import granframe`` and of
+    loading numba's registries."""
     def once(env, composition):
         w = time.perf_counter()
         before = resource.getrusage(resource.RUSAGE_CHILDREN)

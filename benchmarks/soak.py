@@ -3,10 +3,9 @@
 Each run draws its strategies (constant or velocity-dependent restitution with α ∈ [0, 1],
 β ∈ [−1, 1], sustained contacts on or off; no substrate, rolling or rolling + kinetic friction;
 walls with their own α, β, at which a pressed sphere stops or slides, or a periodic box of any side
-from 2 to 8 contact distances), sphere
-radii (equal or unequal, up to 1:2), and a layout (dilute, dense, a touching row, a compact
-cluster), then runs for a short physical time in a worker process with a wall-clock limit.
-Checked at ~30 sampling times and at the end:
+from 2 to 8 contact distances), sphere radii (equal or unequal, up to 1:2), and a layout (dilute,
+dense, a touching row, a compact cluster), then runs for a short physical time in a worker process
+with a wall-clock limit. Checked at ~30 sampling times and at the end:
 
 * overlap: the largest overlap of any pair, as a fraction of its contact distance (bound 1e-9);
 * NaN anywhere in the state;

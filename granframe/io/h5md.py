@@ -22,10 +22,9 @@ sample's values are flushed before its clock (``step``, ``time``), and a sample 
 once both clock rows are (unwritten rows read as the fill values −1 and NaN). A killed run thus
 leaves a consistent file holding every finished frame, whatever moment the kill came (open such a
 file with :func:`open_run`, which falls back to a SWMR read; the one sample in flight, if any, is
-not read). Every dataset carries
-HDF5's fletcher32 checksum and the stored config its SHA-256 (``parameters/config`` attribute
-``sha256``); a truncated or damaged file is a one-line :class:`~granframe.io.integrity.DamagedFileError`
-within seconds.
+not read). Every dataset carries HDF5's fletcher32 checksum and the stored config its SHA-256
+(``parameters/config`` attribute ``sha256``); a truncated or damaged file is a one-line
+:class:`~granframe.io.integrity.DamagedFileError` within seconds.
 """
 
 from __future__ import annotations
