@@ -20,8 +20,9 @@ with a wall-clock limit. Checked at ~30 sampling times and at the end:
   Each collapse is listed with what pressed its spheres together, measured in the state at the
   collapse (:func:`collapse_geometry`): a wall, the substrate, or nothing (free flight). Spheres
   pressed together bounce with v_{k+1} = e(v_k) v_k; with e(v) = 1 − (1 − e0)(v/v0)^{3/4} that is
-  v_k ~ k^{−4/3}, and the bounce times 2 v_k/|A_n| sum to a finite time: velocity-dependent
-  restitution without sustained contacts (t_contact = 0) collapses too, and the page counts it;
+  v_k ~ k^{−4/3}, and the bounce times 2 v_k/|A_n| sum to a finite time, for velocity-dependent
+  restitution too; the engine ends such a cascade at its time resolution (``collapse_dt``) as a
+  sustained contact whatever the rule, and the page counts what collapses still;
 * error: any other exception, by cause.
   A start the API refuses with a clear error (a periodic box below its smallest allowed side) is
   listed by cause but is no failure.
@@ -393,8 +394,10 @@ def _collapse_summary(results: list[dict]) -> list[str]:
             f"{collapsed(vd_off)} of them in the {len(vd_off)} runs without sustained contacts (t_contact = 0). "
             "The velocity dependence, e(v) = 1 − (1 − e0)(v/v0)^{3/4}, does not end the bounces of spheres pressed "
             "together (by the substrate, or against a wall): v_{k+1} = e(v_k) v_k gives v_k ~ k^{−4/3}, and the "
-            "bounce times 2 v_k/|A_n| sum to a finite time, so the model itself collapses; only sustained contacts "
-            "end such a cascade. What pressed each collapsing pair is measured at the collapse "
+            "bounce times 2 v_k/|A_n| sum to a finite time. The engine ends such a cascade at its time resolution "
+            "whatever the rule: a pressed pair whose next bounce would come within collapse_dt (1e-9 s) moves on as "
+            "a rigid doublet, a sphere pressed into a wall loses its normal motion there "
+            "(granframe/engine/clusters.py). What pressed each collapsing pair is measured at the collapse "
             "(`collapse_geometry` in benchmarks/soak.py).", ""]
 
 

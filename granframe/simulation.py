@@ -88,7 +88,10 @@ class Simulation:
     boundary : Boundary — walls (with their own collision rule) or a periodic box.
     scheduler : ``"compiled"`` (default), ``"reference"`` (pure Python, O(N²)) or a Scheduler.
     collapse_dt, collapse_count : a sphere that collides more than ``collapse_count`` times in a row
-        at intervals shorter than ``collapse_dt`` (s) signals an inelastic collapse
+        at intervals shorter than ``collapse_dt`` (s) signals an inelastic collapse. ``collapse_dt``
+        is also the engine's time resolution for bounces: a pair (or a sphere at a wall) pressed
+        together whose next bounce would come sooner is a sustained contact whatever the rule
+        (:func:`granframe.engine.clusters.unresolved_pair_bounce`)
         (:class:`~granframe.core.errors.InelasticCollapseError`).
     stop_ratio : ``run(until_rest=True)`` also stops once E/E0 < stop_ratio (the paper: 1e-10).
     """

@@ -1,5 +1,6 @@
 """Many-sphere dynamics with the compiled scheduler: overlaps, conservation laws, the ledger,
-determinism, resting contacts, inelastic collapse, unequal spheres (SI units).
+determinism, resting contacts, unequal spheres (SI units). Pressed cascades and the inelastic
+collapse: tests/test_unresolved_bounces.py.
 
 References: geometry (no overlap beyond 1e-9 of a diameter, checked after every event and at
 observer times, minimum image in periodic boxes), conservation of in-plane momentum in a
@@ -312,24 +313,3 @@ def test_sphere_spinning_against_a_wall_comes_to_rest(alpha_w):
     assert sum(sim.event_counts.values()) < 1000
     assert sim.state.positions[0, 0] == pytest.approx(A, abs=1e-9 * A)
     assert abs(sim.ledger["balance"]) <= 1e-12 * sim.ledger["initial"]
-
-
-# ----------------------------------------------------------------------------- collapse
-
-
-def test_inelastic_collapse_raises_naming_particles_and_time():
-    """α = 0 and no sustained-contact rule: a pressed pair re-collides at one instant forever."""
-    v, gap = 0.2, 0.02
-    d = 0.0025 * G
-    state = gf.State([[0.03, 0.05], [0.03 + 2 * A + gap, 0.05], [0.09, 0.09]], [[v, 0.0], [0.0, 0.0], [0.0, 0.0]])
-    state.set_rolling()
-    sim = gf.Simulation(state, gf.ConstantRestitution(0.0, -1.0, t_contact=0.0), SUBSTRATES["rolling_kinetic"],
-                        gf.Walls((0.1, 0.1)), collapse_count=50)
-    with pytest.raises(gf.InelasticCollapseError) as info:
-        sim.run(until_rest=True)
-    err = info.value
-    t_hit = (v - math.sqrt(v * v - 2 * d * gap)) / d
-    assert set(err.particles) == {0, 1}
-    assert t_hit <= err.time <= t_hit + 1e-3
-    assert "particles (0, 1)" in str(err) or "particles (1, 0)" in str(err)
-    assert f"{err.time:.6g}"[:5] in str(err)

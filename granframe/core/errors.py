@@ -6,9 +6,10 @@ class InelasticCollapseError(RuntimeError):
 
     Attributes: ``particles`` (indices), ``time`` (s). Remedies are strategy choices: sustained
     contacts (the collision rule's ``t_contact`` > 0, e.g. 1e-5 s, the contact time of steel spheres)
-    or a TC-model collision rule. A velocity-dependent restitution alone does not prevent it where
-    the substrate or a wall presses spheres together: bounces of speed v_k with e(v) → 1 as v → 0
-    still come ever faster.
+    or a TC-model collision rule. Cascades of spheres pressed together by the substrate or into a
+    wall are ended by the engine at its time resolution ``collapse_dt`` whatever the rule, so what
+    is left is a multi-body cascade without a pressing force, or a rule that keeps the spheres
+    colliding at intervals below ``collapse_dt`` although they separate faster than that.
     """
 
     def __init__(self, particles, time, count):

@@ -5,13 +5,19 @@ moving as one. The event loop (:mod:`granframe.engine.loop`) and the reference s
 grow its cluster: every sphere touching a member (gap ≤ ``CLUSTER_TOUCHING`` of the contact
 distance) that joins it by :func:`joins_cluster` is added, round after round, and all members get
 one velocity and one a ω (:func:`merge_rigid`). A sphere that hits a wall takes along only the
-spheres already moving as one with it (``rigid_only``). SI units throughout.
+spheres already moving as one with it (``rigid_only``).
+
+Bounces the engine cannot resolve are sustained contacts whatever the collision rule: a pair (or a
+sphere at a wall) pressed together by its substrate accelerations, whose next bounce would come
+within the engine's time resolution ``collapse_dt``, is merged (:func:`unresolved_pair_bounce`,
+:func:`unresolved_wall_bounce`). SI units throughout.
 """
 
 import math
 
 from ..core.kernel import kernel
-from ..core.layout import APPROACH_FLOOR, INERTIA, MASS, RADIUS, VX, VY, WX, WY
+from ..core.layout import APPROACH_FLOOR, AX, AY, INERTIA, MASS, RADIUS, VX, VY, WX, WY
+from ..physics.impulse import merge_pair, slide_along_wall
 
 #: gap (fraction of the contact distance) within which two spheres touch, for contact clusters
 CLUSTER_TOUCHING = 1e-9
@@ -72,6 +78,70 @@ def moving_as_one(P, i, j):
     wy = P[i, RADIUS] * P[i, WY] - P[j, RADIUS] * P[j, WY]
     scale = abs(P[i, RADIUS] * P[i, WX]) + abs(P[i, RADIUS] * P[i, WY]) + abs(P[i, VX]) + abs(P[i, VY])
     return abs(wx) + abs(wy) <= 1e-12 * scale
+
+
+@kernel
+def unresolved_pair_bounce(P, i, j, nx, ny, dt):
+    """Merge spheres i and j into a rigid doublet if their next bounce would come within ``dt`` (s).
+
+    Called after the collision rule, with n = (r_i − r_j)/|r_i − r_j|. A pair whose substrate
+    accelerations press it together (relative normal acceleration A_n < 0) and which separates at
+    v_n' comes back after 2 v_n'/|A_n|. Below ``dt`` (the engine's ``collapse_dt``, 1e-9 s by
+    default; the bounce is then lower than |A_n| dt²/8 ≈ 1e-21 m) the bounces form a cascade with
+    no end the engine could resolve; with restitution e(v) → 1 as v → 0 (Bizon et al.) too, since
+    v_k ~ k^(−4/3) and the bounce times sum to a finite time. Its limit is a sustained contact, so
+    the pair is given the rigid motion of a rule's sustained contact
+    (:func:`~granframe.physics.impulse.merge_pair`; energy never increased) and the event loop
+    takes its contact cluster along. A pair the rule has already merged, or one not pressed
+    together, is left alone. As in the event loop's prediction, a rebound below 1e-12 of the speeds
+    (or below ``APPROACH_FLOOR``) is round-off and counts as none (the pair would collide again at
+    once), and a relative acceleration below 1e-12 of the accelerations as none (it would not).
+    True if it merged.
+    """
+    if moving_as_one(P, i, j):
+        return False
+    dax = P[i, AX] - P[j, AX]
+    day = P[i, AY] - P[j, AY]
+    if dax * dax + day * day <= 1e-24 * (P[i, AX] ** 2 + P[i, AY] ** 2 + P[j, AX] ** 2 + P[j, AY] ** 2):
+        return False
+    an = dax * nx + day * ny
+    if not an < 0.0:
+        return False
+    vn = (P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny
+    floor = 1e-12 * math.sqrt(P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2)
+    if vn <= max(floor, APPROACH_FLOOR):
+        vn = 0.0
+    if not 2.0 * vn <= -an * dt:
+        return False
+    merge_pair(P, i, j)
+    return True
+
+
+@kernel
+def unresolved_wall_bounce(P, i, nx, ny, dt):
+    """End the normal motion of sphere i at a wall if its next bounce would come within ``dt`` (s).
+
+    The wall analogue of :func:`unresolved_pair_bounce`, called after the wall rule (n points from
+    the wall into the box). A sphere pressed into the wall (A·n < 0) that rebounds at v·n comes back
+    after 2 v·n/|A·n|; below ``dt`` the wall takes its normal velocity and the spin that rolls it
+    into the wall, and the sphere slides and rolls on along it under the substrate law
+    (:func:`~granframe.physics.impulse.slide_along_wall`): the part of the motion the cascade
+    certainly removes, whatever the rule's tangential law. Round-off floors as in the wall's
+    prediction. True if it did.
+    """
+    ax = P[i, AX]
+    ay = P[i, AY]
+    an = ax * nx + ay * ny
+    if not an < 0.0 or an * an <= 1e-24 * (ax * ax + ay * ay):
+        return False
+    vn = P[i, VX] * nx + P[i, VY] * ny
+    floor = 1e-12 * math.sqrt(P[i, VX] ** 2 + P[i, VY] ** 2)
+    if vn <= max(floor, APPROACH_FLOOR):
+        vn = 0.0
+    if not 2.0 * vn <= -an * dt:
+        return False
+    slide_along_wall(P, i, nx, ny)
+    return True
 
 
 @kernel

@@ -60,7 +60,14 @@ from granframe.core.layout import (
 )
 from granframe.core.roots import first_contact
 from granframe.engine import cells, queue
-from granframe.engine.clusters import CLUSTER_TOUCHING, joins_cluster, merge_rigid, moving_as_one
+from granframe.engine.clusters import (
+    CLUSTER_TOUCHING,
+    joins_cluster,
+    merge_rigid,
+    moving_as_one,
+    unresolved_pair_bounce,
+    unresolved_wall_bounce,
+)
 from granframe.engine.motion import advance, kinetic_energy
 from granframe.engine.scheduler import ALL_REST, COLLAPSE, ENERGY, MAX_EVENTS, UNTIL
 from granframe.engine.tables import (
@@ -478,6 +485,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             r = math.sqrt(dx * dx + dy * dy)
             e0 = kinetic_energy(P, i) + kinetic_energy(P, j)
             collision_pair(P, i, j, dx / r, dy / r, t, tlast, coll_params)
+            unresolved_pair_bounce(P, i, j, dx / r, dy / r, settings[COLLAPSE_DT])
             ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
             begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
             begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
@@ -516,6 +524,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                 k = tags[q, CLUSTER]
                 e0 += kinetic_energy(P, k)
                 wallrule_wall(P, k, nx, ny, t, tlast, wall_params)
+                unresolved_wall_bounce(P, k, nx, ny, settings[COLLAPSE_DT])
                 e0 -= kinetic_energy(P, k)
             ledger[LEDGER_WALL] += e0
             rapid = False

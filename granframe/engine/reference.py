@@ -16,7 +16,14 @@ import numpy as np
 
 from ..core import layout as L
 from ..core.roots import first_contact
-from .clusters import CLUSTER_TOUCHING, joins_cluster, merge_rigid, moving_as_one
+from .clusters import (
+    CLUSTER_TOUCHING,
+    joins_cluster,
+    merge_rigid,
+    moving_as_one,
+    unresolved_pair_bounce,
+    unresolved_wall_bounce,
+)
 from ..physics.kernel_source import KernelSource
 from .scheduler import Scheduler
 from . import scheduler as S
@@ -214,6 +221,7 @@ class ReferenceScheduler(Scheduler):
                 r = math.hypot(dx, dy)
                 e0 = self._energy(i) + self._energy(j)
                 self.pair_rule(P, i, j, dx / r, dy / r, t, self.tlast, self.params[0])
+                unresolved_pair_bounce(P, i, j, dx / r, dy / r, self.collapse_dt)
                 self.ledger[L.LEDGER_PAIR] += e0 - self._energy(i) - self._energy(j)
                 self.event_counts[L.EV_PAIR] += 1
                 hit = (i, j)
@@ -228,6 +236,7 @@ class ReferenceScheduler(Scheduler):
                 e0 = sum(self._energy(k) for k in hit)
                 for k in hit:
                     self.wall_rule(P, k, nx, ny, t, self.tlast, self.params[1])
+                    unresolved_wall_bounce(P, k, nx, ny, self.collapse_dt)
                 self.ledger[L.LEDGER_WALL] += e0 - sum(self._energy(k) for k in hit)
                 self.event_counts[L.EV_WALL] += 1
             else:

@@ -69,8 +69,11 @@ class ConstantRestitution(CollisionRule):
     (pressed, or in a dissipative collision: a multi-body contact), moves on as one body together
     with the touching spheres that approach it, are pressed against it or already move as one with
     it (its contact cluster; see :func:`granframe.physics.impulse.sustained_contact` and
-    :mod:`granframe.engine.loop`); a sphere pressed so against a wall stops there. 0 disables it,
-    and such contacts then end in an :class:`~granframe.core.errors.InelasticCollapseError`.
+    :mod:`granframe.engine.loop`); a sphere pressed so against a wall stops there. 0 disables it;
+    the engine then ends a pressed cascade only where its next bounce would come within the
+    simulation's ``collapse_dt`` (its time resolution; the pair moves on as one, a sphere at a wall
+    loses its normal motion), and a multi-body cascade in free flight ends in an
+    :class:`~granframe.core.errors.InelasticCollapseError`.
     ``sustained_wall`` — what a sustained wall contact does where this rule acts at walls:
     ``"stop"`` (default) joins the wall (v = ω = 0), ``"slide"`` keeps the motion along it (the wall
     takes v·n and the spin about ẑ × n; :func:`granframe.physics.impulse.sustained_wall`).

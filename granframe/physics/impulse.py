@@ -146,12 +146,14 @@ def sustained_contact(P, i, j, nx, ny, vn_after, t_contact, t, tlast):
       spheres when it does not end by itself (the inelastic collapse); the contact is resolved at
       once as that limit. Elastic collisions (v_n' = |v_n|) are never merged.
 
-    ``t_contact = 0`` disables both. The pair is given a common velocity (mass-weighted mean) and a
-    common a ω (mean weighted by I/a²), so that it moves on as one rigid doublet under identical
-    substrate forces (momenta Σ m v and Σ (I/a) ω kept, the energy never increased); the event loop
-    then extends that common motion to the spheres pressed against it or approaching it (a contact
-    cluster, :mod:`granframe.engine.clusters`). The accelerations used are those of the segments
-    that led to the collision.
+    ``t_contact = 0`` disables both; the event loop still ends a pressed cascade whose next bounce
+    would come within its time resolution ``collapse_dt``
+    (:func:`granframe.engine.clusters.unresolved_pair_bounce`). The pair is given a common velocity
+    (mass-weighted mean) and a common a ω (mean weighted by I/a²), so that it moves on as one rigid
+    doublet under identical substrate forces (momenta Σ m v and Σ (I/a) ω kept, the energy never
+    increased); the event loop then extends that common motion to the spheres pressed against it
+    or approaching it (a contact cluster, :mod:`granframe.engine.clusters`). The accelerations used
+    are those of the segments that led to the collision.
     """
     if t_contact <= 0.0:
         return False
@@ -162,12 +164,12 @@ def sustained_contact(P, i, j, nx, ny, vn_after, t_contact, t, tlast):
     multi_body = recent and vn_after < -vn
     if not (pressed or multi_body):
         return False
-    _merge_two(P, i, j)
+    merge_pair(P, i, j)
     return True
 
 
 @kernel
-def _merge_two(P, i, j):
+def merge_pair(P, i, j):
     """One velocity (mass-weighted mean) and one a ω (mean weighted by I/a²) for spheres i and j, taken
     relative to i (the two-sphere case of :func:`granframe.engine.clusters.merge_rigid`)."""
     mi = P[i, MASS]
@@ -216,13 +218,21 @@ def sustained_wall(P, i, nx, ny, vn_after, t_contact, slide):
         P[i, WX] = 0.0
         P[i, WY] = 0.0
         return True
+    slide_along_wall(P, i, nx, ny)
+    return True
+
+
+@kernel
+def slide_along_wall(P, i, nx, ny):
+    """Take from sphere i the normal velocity v·n and the spin ω·t̂ (t̂ = ẑ × n) that rolls it into
+    the wall of normal n: the smooth, perfectly inelastic sustained wall contact of
+    :func:`sustained_wall`, after which the slip has no normal part either."""
     vn = P[i, VX] * nx + P[i, VY] * ny
     P[i, VX] -= vn * nx
     P[i, VY] -= vn * ny
     wt = P[i, WY] * nx - P[i, WX] * ny  # ω·t̂ with t̂ = ẑ × n = (−n_y, n_x)
     P[i, WX] += wt * ny
     P[i, WY] -= wt * nx
-    return True
 
 
 @kernel
