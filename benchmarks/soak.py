@@ -394,7 +394,7 @@ def _collapse_summary(results: list[dict]) -> list[str]:
             f"Runs with velocity-dependent restitution: {collapsed(vd)} collapses in {len(vd)} runs, "
             f"{collapsed(vd_off)} of them in the {len(vd_off)} runs without sustained contacts (t_contact = 0). "
             f"The other runs (constant restitution, t_contact = 0): {collapsed(others)} collapses in {len(others)} "
-            "runs, listed by cause below. "
+            f"runs{', listed by cause below' if collapsed(others) else ''}. "
             "The velocity dependence, e(v) = 1 − (1 − e0)(v/v0)^{3/4}, does not end the bounces of spheres pressed "
             "together (by the substrate, or against a wall): v_{k+1} = e(v_k) v_k gives v_k ~ k^{−4/3}, and the "
             "bounce times 2 v_k/|A_n| sum to a finite time. The engine ends such a cascade at its time resolution "
