@@ -140,7 +140,17 @@ def begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t):
 
 
 @kernel(inline=True)
-def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
+def motion_at(P, pred_t, i, t):
+    """Sphere i at time t (s): (x, y, vx, vy, ax, ay, radius, segment end), read once per prediction."""
+    s = t - P[i, TLOC]
+    ax = P[i, AX]
+    ay = P[i, AY]
+    return (P[i, X] + s * (P[i, VX] + 0.5 * s * ax), P[i, Y] + s * (P[i, VY] + 0.5 * s * ay), P[i, VX] + s * ax,
+            P[i, VY] + s * ay, ax, ay, P[i, RADIUS], pred_t[i, END_TIME])
+
+
+@kernel(inline=True)
+def pair_time(P, pred_t, bnd_params, mi, j, t, shift_x, shift_y):
     """Earliest approach-contact time ≥ t of spheres i and j on their current segments, or inf.
 
     The displacement is the boundary's minimum image plus ``(shift_x, shift_y)`` (m): a whole
@@ -152,18 +162,14 @@ def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
     spheres that move together (sustained contacts) must not collide endlessly over the last bits
     of their velocities.
     """
-    si = t - P[i, TLOC]
+    xi, yi, vxi, vyi, axi, ayi, ai, endi = mi
     sj = t - P[j, TLOC]
-    axi = P[i, AX]
-    ayi = P[i, AY]
     axj = P[j, AX]
     ayj = P[j, AY]
-    vxi = P[i, VX] + si * axi
-    vyi = P[i, VY] + si * ayi
     vxj = P[j, VX] + sj * axj
     vyj = P[j, VY] + sj * ayj
-    dx = P[i, X] + si * (P[i, VX] + 0.5 * si * axi) - P[j, X] - sj * (P[j, VX] + 0.5 * sj * axj)
-    dy = P[i, Y] + si * (P[i, VY] + 0.5 * si * ayi) - P[j, Y] - sj * (P[j, VY] + 0.5 * sj * ayj)
+    dx = xi - P[j, X] - sj * (P[j, VX] + 0.5 * sj * axj)
+    dy = yi - P[j, Y] - sj * (P[j, VY] + 0.5 * sj * ayj)
     dx, dy = boundary_image(dx, dy, bnd_params)
     if shift_x != 0.0 or shift_y != 0.0:
         dx += shift_x
@@ -172,8 +178,10 @@ def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
     dvy = vyi - vyj
     dax = axi - axj
     day = ayi - ayj
-    sig = P[i, RADIUS] + P[j, RADIUS]
     b = dx * dvx + dy * dvy
+    if b >= 0.0 and dax == 0.0 and day == 0.0:
+        return INF  # receding at constant relative velocity (the common case; the floors below cannot change it)
+    sig = ai + P[j, RADIUS]
     floor2 = 1e-24 * (vxi * vxi + vyi * vyi + vxj * vxj + vyj * vyj)
     if floor2 < APPROACH_FLOOR * APPROACH_FLOOR:
         floor2 = APPROACH_FLOOR * APPROACH_FLOOR
@@ -188,7 +196,7 @@ def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
     if da2 == 0.0 and b >= 0.0:
         return INF  # constant relative velocity and receding: never (the ends of the segments need no look)
     # the segment ends are read only now: most pairs are rejected from the first cache line of their rows
-    hi = min(pred_t[i, END_TIME], pred_t[j, END_TIME]) - t
+    hi = min(endi, pred_t[j, END_TIME]) - t
     if not (hi > 0.0):
         return INF  # a segment ends now: its end event comes first and re-predicts the sphere
     if da2 == 0.0:
@@ -220,27 +228,35 @@ def pair_time(P, pred_t, bnd_params, i, j, t, shift_x, shift_y):
     return t + first_contact(c0, 2.0 * b, c2, c3, c4, 0.0, hi)
 
 
+@kernel
+def image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t):
+    """:func:`pair_time` over the images one period beyond the nearest too (a periodic axis of 3 cells)."""
+    kx = settings_int[IMAGES_X]
+    ky = settings_int[IMAGES_Y]
+    tij = INF
+    for ox in range(-kx, kx + 1):
+        for oy in range(-ky, ky + 1):
+            tk = pair_time(P, pred_t, bnd_params, mi, j, t, ox * settings[LX], oy * settings[LY])
+            if tk < tij:
+                tij = tk
+    return tij
+
+
 @kernel(inline=True)
-def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, c, t, best):
+def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, mi, c, t, best):
     """Look for the earliest pair event of i with the spheres of cell c; returns the best time (s).
 
     On a periodic axis of only 3 cells, two images of a sphere lie in neighbouring cells, so the
-    images one period beyond the nearest are looked at too.
+    images one period beyond the nearest are looked at too (:func:`image_pair_time`).
     """
-    kx = settings_int[IMAGES_X]
-    ky = settings_int[IMAGES_Y]
+    images = settings_int[IMAGES_X] != 0 or settings_int[IMAGES_Y] != 0
     j = cell_head[c]
     while j >= 0:
         if j != i:
-            if kx == 0 and ky == 0:
-                tij = pair_time(P, pred_t, bnd_params, i, j, t, 0.0, 0.0)
+            if images:
+                tij = image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t)
             else:
-                tij = INF
-                for ox in range(-kx, kx + 1):
-                    for oy in range(-ky, ky + 1):
-                        tk = pair_time(P, pred_t, bnd_params, i, j, t, ox * settings[LX], oy * settings[LY])
-                        if tk < tij:
-                            tij = tk
+                tij = pair_time(P, pred_t, bnd_params, mi, j, t, 0.0, 0.0)
             if tij < best:
                 best = tij
                 pred_i[i, KIND] = PAIR
@@ -268,12 +284,17 @@ def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_i
     c = tags[i, CELL]
     cx = c % ncx
     cy = c // ncx
+    mi = motion_at(P, pred_t, i, t)
+    # the three rows and columns, wrapped once (−1 outside a walled box)
+    rows = (cells.neighbour(0, cy - 1, 1, ncy, periodic), cy, cells.neighbour(0, cy + 1, 1, ncy, periodic))
     for ox in range(-1, 2):
-        for oy in range(-1, 2):
-            cn = cells.neighbour(cx + ox, cy + oy, ncx, ncy, periodic)
-            if cn >= 0:
+        col = cells.neighbour(cx + ox, 0, ncx, 1, periodic)
+        if col < 0:
+            continue
+        for oy in range(3):
+            if rows[oy] >= 0:
                 best = scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i,
-                                 cn, t, best)
+                                 mi, rows[oy] * ncx + col, t, best)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
@@ -292,6 +313,7 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
     ncy = settings_int[NCY]
     periodic = settings_int[PERIODIC] != 0
     best = pred_t[i, EVENT_TIME]
+    mi = motion_at(P, pred_t, i, t)
     for k in range(-1, 2):
         if dx != 0:
             cn = cells.neighbour(cx + dx, cy + k, ncx, ncy, periodic)
@@ -299,7 +321,7 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
             cn = cells.neighbour(cx + k, cy + dy, ncx, ncy, periodic)
         if cn >= 0:
             best = scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i,
-                                 cn, t, best)
+                             mi, cn, t, best)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
