@@ -8,6 +8,8 @@ Systems:
 * **paper friction** — the paper's physics (velocity-dependent restitution, rolling and kinetic
   friction, walls α = 0.9, β = −0.85) at the paper's area fraction (0.157: 500 spheres of
   d = 5 mm in 0.25 m × 0.25 m; the box grows with N), from a thermalised start (N ≤ 10⁴) to rest;
+* **cell widths** — the elastic disks of ``--cell-n`` spheres with cells at least
+  ``--cell-factors`` diameters wide (default 1): fewer crossings, more spheres per prediction;
 * **start-up** — a cold compile of the paper's composition (empty caches, a fresh process) and a
   cached process start (import, build, first events), as medians of fresh processes.
 
@@ -19,7 +21,8 @@ the machine, numba's version and the targets (issue 8), and says which are met::
     python benchmarks/engine.py --sizes 1024 4096 --friction 500 --no-startup   # a quick look
     python benchmarks/engine.py --markdown docs/performance.md   # regenerate the page
 
-The machine is noisy when shared: run it alone, and read wall and CPU time together.
+The machine is noisy when shared: run it alone, and read wall and CPU time together. The page
+says how many processors other processes kept busy during the run (from ``/proc/stat``).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import time
 import numba
 
 import granframe as gf
+from granframe.engine.compiled import CompiledScheduler
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER_PHI = 500 * math.pi * 0.0025**2 / 0.25**2  #: the paper's area fraction, 0.157
@@ -47,11 +51,14 @@ TARGETS = {("elastic disks", 1024): 1.7e6, ("elastic disks", 4096): 1.7e6, ("ela
            ("elastic disks", 1_000_000): 3.2e5, ("paper friction", 500): 1.5e6, ("paper friction", 10_000): 1.5e6}
 
 
-def elastic_disks(n, phi=0.3, seed=1, radius=0.5e-3):
-    """N elastic hard disks on a square lattice in a periodic box at area fraction phi."""
+def elastic_disks(n, phi=0.3, seed=1, radius=0.5e-3, cell_factor=1.0):
+    """N elastic hard disks on a square lattice in a periodic box at area fraction phi (cells at least
+    ``cell_factor`` diameters wide)."""
     side = math.sqrt(n * math.pi * radius**2 / phi)
     state = gf.lattice_state(n, size=(side, side), radius=radius, rms_speed=1.0, seed=seed)
-    return gf.Simulation(state, gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)))
+    scheduler = "compiled" if cell_factor == 1.0 else CompiledScheduler(cell_factor=cell_factor)
+    return gf.Simulation(state, gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)),
+                         scheduler=scheduler)
 
 
 def paper_friction(n, seed=1):
@@ -122,6 +129,25 @@ def bench_disks(sizes, repeats):
     return out
 
 
+def bench_cells(n, factors, repeats):
+    """Elastic disks of size n with cells at least each of ``factors`` diameters wide (windows in turn):
+    wider cells mean fewer crossings but more spheres per prediction. Rows as :func:`bench_disks`."""
+    sims = {f: elastic_disks(n, cell_factor=f) for f in factors}
+    for sim in sims.values():
+        sim.run(max_events=20 * n)
+    windows = {f: [] for f in factors}
+    for _ in range(repeats):
+        for f in factors:
+            windows[f].append(row(f"cells ≥ {f:g} σ", n, *timed(sims[f], max_events=max(200_000, 2 * n))))
+    out = []
+    for f in factors:
+        r = median_row(windows[f])
+        r["extra"] = f"cell factor {f:g}"
+        print_row(r)
+        out.append(r)
+    return out
+
+
 def bench_friction(n, repeats):
     rows = []
     for seed in range(1, repeats + 1):
@@ -145,6 +171,7 @@ STARTUP = """
 import sys, time
 t0 = time.perf_counter()
 import granframe as gf
+from granframe.engine.compiled import CompiledScheduler
 t1 = time.perf_counter()
 import numba.np.arraymath  # what numba's first compiled call loads: its numpy registries and BLAS check
 t2 = time.perf_counter()
@@ -209,26 +236,49 @@ def commit() -> str:
         return "unknown"
 
 
-def markdown(rows, startup, load, path, args):
+def busy_jiffies() -> int:
+    """CPU time (clock ticks, all processors) the machine spent outside idle and iowait since boot."""
+    with open("/proc/stat") as fh:
+        fields = [int(x) for x in fh.readline().split()[1:]]
+    return sum(fields) - fields[3] - fields[4]
+
+
+def own_cpu() -> float:
+    """CPU seconds of this process and of the children it waited for."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def other_load(start, wall) -> float:
+    """Mean number of processors that other processes kept busy since ``start`` = (jiffies, own CPU s)."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    busy = (busy_jiffies() - start[0]) / ticks - (own_cpu() - start[1])
+    return max(0.0, busy / wall)
+
+
+def markdown(rows, startup, load, path, args, others=None):
     fmt = "| {system} | {n} | {events/s:.3g} | {pairs/s:.3g} | {events/s CPU:.3g} | {pairs/s CPU:.3g} " \
           "| {ns/event:.0f} | {events/pair:.2f} | {crossings:.2f} | {stale:.3f} | {wall:.2f} | {cpu:.2f} |"
     lines = [
         "# Performance of the engine",
         "",
         f"Generated by `python benchmarks/engine.py {' '.join(sys.argv[1:])}` at commit `{commit()}` on "
-        f"{time.strftime('%Y-%m-%d', time.gmtime())}: {machine()}. Load average before the run: {load}. "
+        f"{time.strftime('%Y-%m-%d', time.gmtime())}: {machine()}. Load average before the run: {load}; "
+        f"other processes kept {others:.2f} processors busy on average during it"
+        f"{' (an idle machine)' if others < 0.1 else ': the figures are low'}. "
         "Do not edit by hand: rerun the script.",
         "",
         "Elastic disks: hard disks without substrate at area fraction 0.3 in a periodic box, square-lattice start "
         "melted for 20 N events, medians of the measurement windows. Paper friction: the paper's physics at its "
         f"area fraction {PAPER_PHI:.3f} (the box grows with N), thermalised start (about 1000 elastic collisions per "
         "sphere, not timed in the rates), run to rest; medians over seeds. *Events* include cell crossings and "
-        "discarded (stale) predictions; *pair collisions* count only those. Rates are per second of wall clock and, "
-        "beside them, per second of the process's CPU time. This host is a virtual machine whose speed drifts: "
-        "at load below 1, four runs of the N = 1024 and 65536 windows within five minutes gave 6.2e5 – 1.13e6 and "
-        "1.6e5 – 3.5e5 pair collisions/s. The elastic-disk windows are therefore taken size after size in turn, "
-        "and the range over windows is shown; rates from different hours are not comparable, and comparisons with "
-        "another code are made only in interleaved runs (A B A B).",
+        "discarded (stale) predictions; *pair collisions* count only those. Rows *cells ≥ f σ*: the elastic disks "
+        "with cells at least f contact distances wide instead of 1 (fewer crossings, more spheres per prediction). Rates are per second of wall clock and, "
+        "beside them, per second of the process's CPU time. On this 2-core virtual machine a second busy process "
+        "slows the loop a great deal (CPU time included: the two share caches and the host's cores), so the page "
+        "says how busy the other processes kept the machine; the elastic-disk windows are taken size after size "
+        "in turn, and the range over windows is shown. Rates from different hours are not comparable, and "
+        "comparisons with another code are made only in interleaved runs (A B A B).",
         "",
         "| system | N | events/s | pair collisions/s | events/s (CPU) | pair collisions/s (CPU) | ns/event "
         "| events/collision | crossings | stale | wall s | CPU s |",
@@ -285,20 +335,27 @@ def main():
                     help="N of the elastic-disk runs")
     ap.add_argument("--friction", type=int, nargs="*", default=[500, 10_000], help="N of the paper friction runs")
     ap.add_argument("--repeats", type=int, default=5, help="windows (disks) or seeds (friction) per size")
+    ap.add_argument("--cell-factors", type=float, nargs="*", default=[1.5, 2.0],
+                    help="also run the elastic disks of --cell-n with cells at least this many diameters wide")
+    ap.add_argument("--cell-n", type=int, default=4096, help="N of the cell-width runs")
     ap.add_argument("--no-startup", action="store_true", help="skip the start-up measurement")
     ap.add_argument("--markdown", help="write the page (e.g. docs/performance.md)")
     args = ap.parse_args()
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"{machine()}; commit {commit()}; load {load}")
+    start, t0 = (busy_jiffies(), own_cpu()), time.perf_counter()
     elastic_disks(64).run(max_events=10)  # compile or load the loops before timing
     paper_friction(20).run(max_events=10)
     rows = bench_disks(args.sizes, args.repeats)
+    if args.cell_factors:
+        rows += bench_cells(args.cell_n, args.cell_factors, args.repeats)
     rows += [bench_friction(n, args.repeats) for n in args.friction]
     startup = None if args.no_startup else bench_startup(args.repeats)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak memory of this process: {peak:.0f} MB")
+    others = other_load(start, time.perf_counter() - t0)
+    print(f"peak memory of this process: {peak:.0f} MB; other processes kept {others:.2f} processors busy")
     if args.markdown:
-        markdown(rows, startup, load, args.markdown, args)
+        markdown(rows, startup, load, args.markdown, args, others)
 
 
 if __name__ == "__main__":
