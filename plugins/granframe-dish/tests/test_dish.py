@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import granframe as gf
@@ -224,7 +224,7 @@ def test_compiled_and_reference_schedulers_agree():
         sim = gf.Simulation(start, gf.ConstantRestitution(0.9, -0.5), gf.RollingKineticFriction(), dish,
                             scheduler=scheduler)
         sim.run(until=0.05)
-        assume(sim.event_counts["wall"] > 0)
+        assert sim.event_counts["wall"] > 0  # the rim is hit: the comparison covers its rule
         tables.append(sim.state.table)
     np.testing.assert_allclose(tables[0], tables[1], rtol=1e-8, atol=1e-11)
 
