@@ -273,12 +273,13 @@ def markdown(rows, startup, load, path, args, others=None):
         f"area fraction {PAPER_PHI:.3f} (the box grows with N), thermalised start (about 1000 elastic collisions per "
         "sphere, not timed in the rates), run to rest; medians over seeds. *Events* include cell crossings and "
         "discarded (stale) predictions; *pair collisions* count only those. Rows *cells ≥ f σ*: the elastic disks "
-        "with cells at least f contact distances wide instead of 1 (fewer crossings, more spheres per prediction). Rates are per second of wall clock and, "
-        "beside them, per second of the process's CPU time. On this 2-core virtual machine a second busy process "
-        "slows the loop a great deal (CPU time included: the two share caches and the host's cores), so the page "
-        "says how busy the other processes kept the machine; the elastic-disk windows are taken size after size "
-        "in turn, and the range over windows is shown. Rates from different hours are not comparable, and "
-        "comparisons with another code are made only in interleaved runs (A B A B).",
+        "with cells at least f contact distances wide instead of 1 (fewer crossings, more spheres per prediction). "
+        "Rates are per second of wall clock and, beside them, per second of the process's CPU time. "
+        "On this 2-core virtual machine a second busy process slows the loop a great deal (CPU time included: "
+        "the two share caches and the host's cores), so the page says how busy the other processes kept the "
+        "machine; the elastic-disk windows are taken size after size in turn, and the range over windows is shown. "
+        "Rates from different hours are not comparable, and comparisons with another code are made only in "
+        "interleaved runs (A B A B).",
         "",
         "| system | N | events/s | pair collisions/s | events/s (CPU) | pair collisions/s (CPU) | ns/event "
         "| events/collision | crossings | stale | wall s | CPU s |",

@@ -36,6 +36,18 @@ def crossz(x):
 
 
 V_REST = 1e-9  #: m/s, the substrates' documented default: slower spheres (|v| and a|ω|) are at rest
+#: the substrates' documented tolerance: a slip below this fraction of |v| + a|ω| is rolling (round-off)
+ROLL_TOLERANCE = 1e-10
+
+
+def slip(v0, w0, a=A):
+    """The slip velocity u = v − a ω × ẑ, zero where it is round-off by the documented tolerance."""
+    v0 = np.asarray(v0, float)
+    w0 = np.asarray(w0, float)
+    u0 = v0 - a * crossz(w0)
+    if math.hypot(*u0) <= ROLL_TOLERANCE * (math.hypot(*v0) + a * math.hypot(*w0)):
+        return np.zeros(2)
+    return u0
 
 
 def closed_form(v0, w0, t, mu_k=MU_K, decel=MU_R * G, a=A, q=Q, r0=CENTRE, v_rest=V_REST):
@@ -44,7 +56,7 @@ def closed_form(v0, w0, t, mu_k=MU_K, decel=MU_R * G, a=A, q=Q, r0=CENTRE, v_res
     w0 = np.asarray(w0, float)
     if math.hypot(*v0) <= v_rest and a * math.hypot(*w0) <= v_rest:
         return r0, np.zeros(2), np.zeros(2), L.REST
-    u0 = v0 - a * crossz(w0)
+    u0 = slip(v0, w0, a)
     U = math.hypot(*u0)
     ts = U / ((1 + 1 / q) * mu_k * G) if U > 0 else 0.0
     uh = u0 / U if U > 0 else np.zeros(2)
@@ -66,8 +78,7 @@ def closed_form(v0, w0, t, mu_k=MU_K, decel=MU_R * G, a=A, q=Q, r0=CENTRE, v_res
 
 
 def slip_time(v0, w0, mu_k=MU_K, a=A):
-    u0 = np.asarray(v0, float) - a * crossz(np.asarray(w0, float))
-    return 2 * math.hypot(*u0) / (7 * mu_k * G)
+    return 2 * math.hypot(*slip(v0, w0, a)) / (7 * mu_k * G)
 
 
 def sphere(v0, w0, substrate, boundary=BOX, r0=CENTRE, scheduler="compiled"):
