@@ -1,14 +1,18 @@
 """Where the event loop's time goes: a sampling profile of the compiled loop, per function.
 
-Runs the elastic-disk system of ``benchmarks/engine.py`` (area fraction 0.3, periodic, melted for
-20 N events, then ``--events`` events) under ``perf record`` in a fresh process with empty numba
+Runs a system of ``benchmarks/engine.py`` under ``perf record`` in a fresh process with empty numba
 caches, so that the loop is compiled in that process and its machine code can be named: the
-process writes perf's map of JIT symbols (``/tmp/perf-<pid>.map``) before it exits. Only samples in
-the compiled loop's functions count; helpers that LLVM inlined are inside their callers (``run``
-holds the event dispatch and the queue's inlined parts). Needs Linux ``perf``::
+process writes perf's map of JIT symbols (``/tmp/perf-<pid>.map``) before it exits. perf samples
+only the measured window (it starts disabled and the process switches it on and off through a
+control FIFO), and only samples in the compiled loop's functions count; helpers that LLVM inlined
+are inside their callers (``run`` holds the event dispatch and the queue's inlined parts). Systems:
+``disks`` (default; area fraction 0.3, periodic, melted for 20 N events, then ``--events`` events)
+and ``friction`` (the paper's physics from its thermalised start to rest; ``--events`` unused).
+Needs Linux ``perf`` (5.9 or newer)::
 
     python benchmarks/loop_profile.py                        # N = 4096, 4·10⁶ events
     python benchmarks/loop_profile.py --n 65536 --events 8000000
+    python benchmarks/loop_profile.py --system friction --n 10000
     python benchmarks/loop_profile.py --markdown benchmarks/performance-notes.md   # the section of that page
 
 Prints the share of the loop's samples per function, and the events per pair collision with the
@@ -31,14 +35,26 @@ sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
 BEGIN, END = "<!-- profile: begin -->", "<!-- profile: end -->"
 
 
-def child(n: int, events: int, counts_path: str) -> None:
-    """Run the system (in the process perf records) and write the JIT symbol map and the event counts."""
+def child(system: str, n: int, events: int, counts_path: str, control: str) -> None:
+    """Run the system (in the process perf records, sampled only in the measured window) and write
+    the JIT symbol map and the window's event counts."""
     import engine
 
-    sim = engine.elastic_disks(n)
-    sim.run(max_events=20 * n)
+    if system == "friction":
+        sim = engine.paper_friction(n)
+        sim.run(max_events=1)  # compiles the loop outside the window
+    else:
+        sim = engine.elastic_disks(n)
+        sim.run(max_events=20 * n)
     before = dict(sim.event_counts)
-    sim.run(max_events=events)
+    with open(control, "w") as ctl:
+        ctl.write("enable\n")
+        ctl.flush()
+        if system == "friction":
+            sim.run(until_rest=True)
+        else:
+            sim.run(max_events=events)
+        ctl.write("disable\n")
     counts = {k: sim.event_counts[k] - before[k] for k in before}
     entries = {}
     mod = sim.scheduler.mod
@@ -85,14 +101,17 @@ def short_name(symbol: str) -> str:
     return ".".join(module[1:] if module and module[0] == "granframe" else module) + "." + name
 
 
-def profile(n: int, events: int) -> tuple[list[tuple[str, float]], dict]:
+def profile(system: str, n: int, events: int) -> tuple[list[tuple[str, float]], dict]:
     """(function, share of the loop's samples) sorted by share, and the event counts of the window."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "nb"), GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"))
         data = os.path.join(tmp, "perf.data")
         counts_path = os.path.join(tmp, "counts.json")
-        subprocess.run(["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-o", data, sys.executable,
-                        os.path.abspath(__file__), "--child", str(n), str(events), counts_path], env=env, check=True)
+        control = os.path.join(tmp, "perf.ctl")
+        os.mkfifo(control)
+        subprocess.run(["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-D", "-1", f"--control=fifo:{control}",
+                        "-o", data, sys.executable, os.path.abspath(__file__), "--child", system, str(n), str(events),
+                        counts_path, control], env=env, check=True)
         report = subprocess.run(["perf", "report", "-i", data, "--stdio", "--no-children", "--sort", "symbol"],
                                 capture_output=True, text=True, check=True).stdout
         with open(counts_path) as fh:
@@ -106,14 +125,16 @@ def profile(n: int, events: int) -> tuple[list[tuple[str, float]], dict]:
     return [(name, 100 * s / total) for name, s in shares.most_common()], counts
 
 
-def markdown(n: int, events: int, rows, counts) -> str:
+def markdown(system: str, n: int, events: int, rows, counts) -> str:
     import engine
 
     pairs = max(counts.get("pair", 0), 1)
     total = sum(counts.values())
-    lines = [BEGIN, f"Generated by `python benchmarks/loop_profile.py --n {n} --events {events}` "
+    command = f"--n {n} --events {events}" if system == "disks" else f"--system {system} --n {n}"
+    what = "Elastic disks" if system == "disks" else "Paper friction, thermalised start to rest"
+    lines = [BEGIN, f"Generated by `python benchmarks/loop_profile.py {command}` "
              f"at {engine.commit()} ({engine.machine()}).", "",
-             f"Elastic disks, N = {n}: {total / pairs:.2f} events per pair collision, "
+             f"{what}, N = {n}: {total / pairs:.2f} events per pair collision, "
              f"{100 * counts.get('cell', 0) / total:.0f} % of the events cell crossings and "
              f"{100 * counts.get('stale', 0) / total:.0f} % stale predictions. Share of the compiled loop's samples "
              "(perf, cpu-clock) per function, inlined helpers counted in their callers:", "",
@@ -125,14 +146,15 @@ def markdown(n: int, events: int, rows, counts) -> str:
 
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
-        child(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
+        child(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6])
         return
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--system", choices=("disks", "friction"), default="disks", help="what to profile")
     ap.add_argument("--n", type=int, default=4096, help="spheres")
     ap.add_argument("--events", type=int, default=4_000_000, help="events profiled after the melt")
     ap.add_argument("--markdown", help="replace the profile section of this page (between its markers)")
     args = ap.parse_args()
-    rows, counts = profile(args.n, args.events)
+    rows, counts = profile(args.system, args.n, args.events)
     for name, share in rows:
         print(f"{share:6.1f} %  {name}")
     print("events in the window:", counts)
@@ -142,7 +164,7 @@ def main():
             text += f"\n{BEGIN}\n{END}\n"
         head, rest = text.split(BEGIN)
         _, tail = rest.split(END)
-        text = head + markdown(args.n, args.events, rows, counts) + tail  # before the page is opened: a clean tree
+        text = head + markdown(args.system, args.n, args.events, rows, counts) + tail  # before the page is opened: a clean tree
         with open(args.markdown, "w") as fh:
             fh.write(text)
         print(f"wrote {args.markdown}")
