@@ -109,9 +109,9 @@ def profile(system: str, n: int, events: int) -> tuple[list[tuple[str, float]], 
         counts_path = os.path.join(tmp, "counts.json")
         control = os.path.join(tmp, "perf.ctl")
         os.mkfifo(control)
-        subprocess.run(["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-D", "-1", f"--control=fifo:{control}",
-                        "-o", data, sys.executable, os.path.abspath(__file__), "--child", system, str(n), str(events),
-                        counts_path, control], env=env, check=True)
+        subprocess.run(["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-D", "-1",
+                        f"--control=fifo:{control}", "-o", data, sys.executable, os.path.abspath(__file__),
+                        "--child", system, str(n), str(events), counts_path, control], env=env, check=True)
         report = subprocess.run(["perf", "report", "-i", data, "--stdio", "--no-children", "--sort", "symbol"],
                                 capture_output=True, text=True, check=True).stdout
         with open(counts_path) as fh:
@@ -164,7 +164,8 @@ def main():
             text += f"\n{BEGIN}\n{END}\n"
         head, rest = text.split(BEGIN)
         _, tail = rest.split(END)
-        text = head + markdown(args.system, args.n, args.events, rows, counts) + tail  # before the page is opened: a clean tree
+        # made before the page is opened, so that the commit it names is a clean tree
+        text = head + markdown(args.system, args.n, args.events, rows, counts) + tail
         with open(args.markdown, "w") as fh:
             fh.write(text)
         print(f"wrote {args.markdown}")
