@@ -19,6 +19,7 @@ from granframe.engine.tables import (
     CELL_WY,
     CROSSING_TIME,
     END_TIME,
+    EVENT_TIME,
     LX,
     LY,
     NCX,
@@ -110,11 +111,25 @@ def neighbour(cx, cy, ncx, ncy, periodic):
 
 
 @kernel(inline=True)
-def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi):
+def _apart_until(g0, g1, g2, lo, upto):
+    """True if g0 + g1 s + g2 s² > 0 on all of [lo, upto]: at both ends and at its vertex if inside."""
+    if not (g0 + lo * (g1 + lo * g2) > 0.0 and g0 + upto * (g1 + upto * g2) > 0.0):
+        return False
+    if g2 != 0.0:
+        sv = -g1 / (2.0 * g2)
+        if lo < sv < upto and not g0 + sv * (g1 + sv * g2) > 0.0:
+            return False
+    return True
+
+
+@kernel(inline=True)
+def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi, upto):
     """Earliest s in [lo, hi] at which x + v s + ha s² leaves the cell [c w, (c+1) w) of ``nc`` cells.
 
     Returns (s, direction): +1 through the upper face, −1 through the lower, 0 never. In a walled
-    box the outer faces are not crossed.
+    box the outer faces are not crossed. An accelerated sphere that stays inside a face until
+    ``upto`` (its next event, after which it is predicted anew) is not searched for that face's
+    root: the costly search is left to the faces it can reach, and its result is the same.
     """
     best = INF
     d = 0
@@ -132,12 +147,12 @@ def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi):
             best = INF
             d = 0
         return best, d
-    if periodic or c < nc - 1:
+    if (periodic or c < nc - 1) and not _apart_until((c + 1) * w - x, -v, -ha, lo, upto):
         s = first_contact((c + 1) * w - x, -v, -ha, 0.0, 0.0, lo, hi)
         if s < best:
             best = s
             d = 1
-    if periodic or c > 0:
+    if (periodic or c > 0) and not _apart_until(x - c * w, v, ha, lo, upto):
         s = first_contact(x - c * w, v, ha, 0.0, 0.0, lo, hi)
         if s < best:
             best = s
@@ -154,9 +169,10 @@ def predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t):
     t0 = P[i, TLOC]
     lo = t - t0
     hi = pred_t[i, END_TIME] - t0
-    sx, dx = _axis_exit(P[i, X], P[i, VX], 0.5 * P[i, AX], c % ncx, ncx, settings[CELL_WX], periodic, lo, hi)
+    upto = pred_t[i, EVENT_TIME] - t0  # a crossing after the next event is never used: it is predicted anew
+    sx, dx = _axis_exit(P[i, X], P[i, VX], 0.5 * P[i, AX], c % ncx, ncx, settings[CELL_WX], periodic, lo, hi, upto)
     sy, dy = _axis_exit(P[i, Y], P[i, VY], 0.5 * P[i, AY], c // ncx, settings_int[NCY], settings[CELL_WY], periodic,
-                        lo, hi)
+                        lo, hi, upto)
     if dx == 0 and dy == 0:
         pred_t[i, CROSSING_TIME] = INF
         pred_i[i, SIDE] = -1

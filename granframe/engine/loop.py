@@ -150,11 +150,14 @@ def motion_at(P, pred_t, i, t):
 
 
 @kernel(inline=True)
-def pair_time(P, pred_t, bnd_params, mi, j, t, shift_x, shift_y):
+def pair_time(P, pred_t, bnd_params, mi, j, t, shift_x, shift_y, before):
     """Earliest approach-contact time ≥ t of spheres i and j on their current segments, or inf.
 
     The displacement is the boundary's minimum image plus ``(shift_x, shift_y)`` (m): a whole
-    number of periods when other images of j have to be looked at too.
+    number of periods when other images of j have to be looked at too. ``before`` (s after t) is
+    the earliest event the caller already has: an accelerated pair that cannot touch by then is
+    rejected before its roots are searched (it could not be chosen), which leaves every other
+    answer exactly as it was.
 
     Gap g(s) = |Δr + Δv s + ½ΔA s²|² − σ², a quartic (a quadratic when ΔA = 0, the hard-disk fast
     path). Approach speeds |Δv·n| below 1e-12 of the speeds (or below ``APPROACH_FLOOR``), and
@@ -222,6 +225,11 @@ def pair_time(P, pred_t, bnd_params, mi, j, t, shift_x, shift_y):
             return INF
     else:
         hi = 1e12
+    if before < hi:
+        # nor before the caller's earliest event (the bound widened by 1e-9 against its round-off)
+        reach = (math.sqrt(dvx * dvx + dvy * dvy) * before + 0.5 * math.sqrt(da2) * before * before) * (1.0 + 1e-9)
+        if dx * dx + dy * dy > (sig + reach) * (sig + reach):
+            return INF
     c2 = dvx * dvx + dvy * dvy + dx * dax + dy * day
     c3 = dvx * dax + dvy * day
     c4 = 0.25 * da2
@@ -229,14 +237,15 @@ def pair_time(P, pred_t, bnd_params, mi, j, t, shift_x, shift_y):
 
 
 @kernel
-def image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t):
+def image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t, before):
     """:func:`pair_time` over the images one period beyond the nearest too (a periodic axis of 3 cells)."""
     kx = settings_int[IMAGES_X]
     ky = settings_int[IMAGES_Y]
     tij = INF
     for ox in range(-kx, kx + 1):
         for oy in range(-ky, ky + 1):
-            tk = pair_time(P, pred_t, bnd_params, mi, j, t, ox * settings[LX], oy * settings[LY])
+            tk = pair_time(P, pred_t, bnd_params, mi, j, t, ox * settings[LX], oy * settings[LY],
+                           min(before, tij - t))
             if tk < tij:
                 tij = tk
     return tij
@@ -254,9 +263,9 @@ def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings
     while j >= 0:
         if j != i:
             if images:
-                tij = image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t)
+                tij = image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t, best - t)
             else:
-                tij = pair_time(P, pred_t, bnd_params, mi, j, t, 0.0, 0.0)
+                tij = pair_time(P, pred_t, bnd_params, mi, j, t, 0.0, 0.0, best - t)
             if tij < best:
                 best = tij
                 pred_i[i, KIND] = PAIR
