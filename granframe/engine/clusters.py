@@ -80,6 +80,17 @@ def moving_as_one(P, i, j):
     return abs(wx) + abs(wy) <= 1e-12 * scale
 
 
+@kernel(inline=True)
+def _returns_within(an, vn, speed2, dt):
+    """True if a rebound at ``vn`` (m/s), pressed back at ``an`` < 0 (m/s²), returns within ``dt`` (s).
+
+    As in the event loop's prediction, a rebound below 1e-12 of the speeds (``speed2`` is the sum of
+    their squares) or below ``APPROACH_FLOOR`` is round-off and counts as none."""
+    if vn <= max(1e-12 * math.sqrt(speed2), APPROACH_FLOOR):
+        vn = 0.0
+    return 2.0 * vn <= -an * dt
+
+
 @kernel
 def unresolved_pair_bounce(P, i, j, nx, ny, dt):
     """Merge spheres i and j into a rigid doublet if their next bounce would come within ``dt`` (s).
@@ -108,10 +119,7 @@ def unresolved_pair_bounce(P, i, j, nx, ny, dt):
     if not an < 0.0:
         return False
     vn = (P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny
-    floor = 1e-12 * math.sqrt(P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2)
-    if vn <= max(floor, APPROACH_FLOOR):
-        vn = 0.0
-    if not 2.0 * vn <= -an * dt:
+    if not _returns_within(an, vn, P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2, dt):
         return False
     merge_pair(P, i, j)
     return True
@@ -135,10 +143,7 @@ def unresolved_wall_bounce(P, i, nx, ny, dt):
     if not an < 0.0 or an * an <= 1e-24 * (ax * ax + ay * ay):
         return False
     vn = P[i, VX] * nx + P[i, VY] * ny
-    floor = 1e-12 * math.sqrt(P[i, VX] ** 2 + P[i, VY] ** 2)
-    if vn <= max(floor, APPROACH_FLOOR):
-        vn = 0.0
-    if not 2.0 * vn <= -an * dt:
+    if not _returns_within(an, vn, P[i, VX] ** 2 + P[i, VY] ** 2, dt):
         return False
     slide_along_wall(P, i, nx, ny)
     return True

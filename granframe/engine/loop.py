@@ -218,18 +218,15 @@ def pair_time(P, pred_t, bnd_params, mi, j, t, shift_x, shift_y, before):
         # each other, overlap included, by less than OVERLAP_BUDGET of σ before a segment ends: no
         # event is needed
         return INF
-    # quick rejection: the gap cannot close within the window
-    if hi < INF:
-        reach = math.sqrt(dvx * dvx + dvy * dvy) * hi + 0.5 * math.sqrt(da2) * hi * hi
+    # quick rejection: the gap cannot close within the window, nor before the caller's earliest event
+    # (the bound widened by 1e-9 against its round-off)
+    w = min(hi, before)
+    if w < INF:
+        reach = (math.sqrt(dvx * dvx + dvy * dvy) * w + 0.5 * math.sqrt(da2) * w * w) * (1.0 + 1e-9)
         if dx * dx + dy * dy > (sig + reach) * (sig + reach):
             return INF
-    else:
+    if hi == INF:
         hi = 1e12
-    if before < hi:
-        # nor before the caller's earliest event (the bound widened by 1e-9 against its round-off)
-        reach = (math.sqrt(dvx * dvx + dvy * dvy) * before + 0.5 * math.sqrt(da2) * before * before) * (1.0 + 1e-9)
-        if dx * dx + dy * dy > (sig + reach) * (sig + reach):
-            return INF
     c2 = dvx * dvx + dvy * dvy + dx * dax + dy * day
     c3 = dvx * dax + dvy * day
     c4 = 0.25 * da2
