@@ -7,6 +7,11 @@ particle table, the event counts, the ledger and the stop time) is stored in
 only then::
 
     python tests/test_trajectory_digest.py --regenerate
+
+The digests are the same on every x86-64 machine: the runs use only IEEE arithmetic, ``sqrt`` and
+the C library's ``pow``, never one of numpy's SIMD loops that round differently on other CPUs
+(e.g. its AVX-512 ``power``); the last test checks that the digests do not change when numpy is
+kept to its baseline loops.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -73,9 +80,23 @@ def test_trajectory_is_bit_identical(case):
     assert digest(CASES[case]()) == stored[case], f"{case}: the trajectory changed (see this file's docstring)"
 
 
+def test_digests_do_not_depend_on_numpy_simd_loops():
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    found = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    if not found:
+        pytest.skip("numpy dispatches no SIMD loops beyond its baseline on this CPU: nothing to compare")
+    env = dict(os.environ, NPY_DISABLE_CPU_FEATURES=" ".join(found))
+    out = subprocess.run([sys.executable, __file__, "--print"], env=env, capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout) == json.loads(DIGESTS.read_text()), f"with numpy's {found} loops disabled"
+
+
 if __name__ == "__main__":
+    if "--print" in sys.argv:
+        print(json.dumps({name: digest(make()) for name, make in sorted(CASES.items())}))
+        sys.exit()
     if "--regenerate" not in sys.argv:
-        sys.exit("usage: python tests/test_trajectory_digest.py --regenerate")
+        sys.exit("usage: python tests/test_trajectory_digest.py --regenerate | --print")
     DIGESTS.parent.mkdir(exist_ok=True)
     DIGESTS.write_text(json.dumps({name: digest(make()) for name, make in sorted(CASES.items())}, indent=1) + "\n")
     print(DIGESTS.read_text())

@@ -57,7 +57,9 @@ class State:
         a = _per_particle("radius", radius, n)
         if np.any(~(a > 0)) or not np.all(np.isfinite(a)):
             raise ValueError("radius must be > 0 and finite (m)")
-        m = _per_particle("mass", STEEL_DENSITY * 4.0 / 3.0 * np.pi * a**3 if mass is None else mass, n)
+        # a * a * a, not a**3: numpy's power takes a different SIMD loop on other CPUs (AVX-512), and the
+        # masses, hence the trajectories, must be the same bits on every machine
+        m = _per_particle("mass", STEEL_DENSITY * 4.0 / 3.0 * np.pi * (a * a * a) if mass is None else mass, n)
         if np.any(~(m > 0)) or not np.all(np.isfinite(m)):
             raise ValueError("mass must be > 0 and finite (kg)")
         q = _per_particle("inertia_factor", inertia_factor, n)
