@@ -249,13 +249,20 @@ def image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t, bef
 
 
 @kernel(inline=True)
-def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, mi, c, t, best):
+def more_images(settings_int):
+    """True if the images one period beyond the nearest must be looked at (a periodic axis of 3 cells)."""
+    return settings_int[IMAGES_X] != 0 or settings_int[IMAGES_Y] != 0
+
+
+@kernel(inline=True)
+def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, mi, c, t, best,
+              images):
     """Look for the earliest pair event of i with the spheres of cell c; returns the best time (s).
 
     On a periodic axis of only 3 cells, two images of a sphere lie in neighbouring cells, so the
-    images one period beyond the nearest are looked at too (:func:`image_pair_time`).
+    images one period beyond the nearest are looked at too (:func:`image_pair_time`; ``images``
+    True, as :func:`more_images` says, read once per prediction).
     """
-    images = settings_int[IMAGES_X] != 0 or settings_int[IMAGES_Y] != 0
     j = cell_head[c]
     while j >= 0:
         if j != i:
@@ -272,7 +279,7 @@ def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings
     return best
 
 
-@kernel
+@kernel(inline=True)
 def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t):
     """Full prediction for sphere i at time t: segment end, walls, pairs in the 3×3 cells, crossing."""
     best = pred_t[i, END_TIME]
@@ -291,6 +298,7 @@ def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_i
     cx = c % ncx
     cy = c // ncx
     mi = motion_at(P, pred_t, i, t)
+    images = more_images(settings_int)
     # the three rows and columns, wrapped once (−1 outside a walled box)
     rows = (cells.neighbour(0, cy - 1, 1, ncy, periodic), cy, cells.neighbour(0, cy + 1, 1, ncy, periodic))
     for ox in range(-1, 2):
@@ -300,26 +308,27 @@ def predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_i
         for oy in range(3):
             if rows[oy] >= 0:
                 best = scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i,
-                                 mi, rows[oy] * ncx + col, t, best)
+                                 mi, rows[oy] * ncx + col, t, best, images)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
 
 
-@kernel
+@kernel(inline=True)
 def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t):
     """Move sphere i into the next cell and look for pair events with the three newly adjacent cells.
 
-    On a periodic axis of 3 cells every cell stays adjacent and images change: i is predicted anew.
+    Returns True if i must be predicted anew instead (:func:`predict`, by the caller): on a
+    periodic axis of 3 cells every cell stays adjacent and the images change.
     """
     cx, cy, dx, dy = cells.move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, i)
     if (dx != 0 and settings_int[IMAGES_X] != 0) or (dy != 0 and settings_int[IMAGES_Y] != 0):
-        predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-        return
+        return True
     ncx = settings_int[NCX]
     ncy = settings_int[NCY]
     periodic = settings_int[PERIODIC] != 0
     best = pred_t[i, EVENT_TIME]
     mi = motion_at(P, pred_t, i, t)
+    images = more_images(settings_int)
     for k in range(-1, 2):
         if dx != 0:
             cn = cells.neighbour(cx + dx, cy + k, ncx, ncy, periodic)
@@ -327,9 +336,10 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
             cn = cells.neighbour(cx + k, cy + dy, ncx, ncy, periodic)
         if cn >= 0:
             best = scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i,
-                             mi, cn, t, best)
+                             mi, cn, t, best, images)
     pred_t[i, EVENT_TIME] = best
     cells.predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t)
+    return False
 
 
 # ----------------------------------------------------------------------------- contact clusters
@@ -466,7 +476,12 @@ def collided(tags, tlast, settings, settings_int, i, t):
 def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, block_arg, tree_key, tree_block,
         ledger, counts, nphase, settings, settings_int, coll_params, wall_params, sub_params, bnd_params, result,
         result_int):
-    """Process events in time order until ``settings[STOP_TIME]`` or a stop condition (scheduler status codes)."""
+    """Process events in time order until ``settings[STOP_TIME]`` or a stop condition (scheduler status codes).
+
+    Every event ends in one place: the spheres it changed (``tags[:size, CLUSTER]``) are predicted
+    anew and their queue keys updated, in order. That single site is where :func:`predict` and the
+    queue update are inlined.
+    """
     until = settings[STOP_TIME]
     max_events = settings_int[EVENT_BUDGET]
     stop_at_rest = settings_int[STOP_AT_REST] != 0
@@ -490,60 +505,55 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             break
         t = tnext
         n_events += 1
+        tags[0, CLUSTER] = i
+        size = 1
+        repredict = True  # predict the changed spheres anew (else only their keys changed)
+        physical = True  # an event that can meet a stop condition (not bookkeeping)
+        rapid = False
         if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:
             counts[EV_CELL] += 1
-            cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
-            continue
-        kind = pred_i[i, KIND]
-        if kind == PAIR:
+            repredict = cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params,
+                                   i, t)
+            physical = False
+        elif pred_i[i, KIND] == PAIR:
             j = pred_i[i, PARTNER]
             if tags[j, COUNT] != pred_i[i, PARTNER_COUNT]:
                 counts[EV_STALE] += 1
-                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
-                continue
-            counts[EV_PAIR] += 1
-            result_int[LAST_KIND] = EV_PAIR
-            result_int[LAST_I] = i
-            result_int[LAST_J] = j
-            advance(P, tags, ledger, i, t)
-            advance(P, tags, ledger, j, t)
-            dx, dy = boundary_image(P[i, X] - P[j, X], P[i, Y] - P[j, Y], bnd_params)
-            r = math.sqrt(dx * dx + dy * dy)
-            e0 = kinetic_energy(P, i) + kinetic_energy(P, j)
-            collision_pair(P, i, j, dx / r, dy / r, t, tlast, coll_params)
-            unresolved_pair_bounce(P, i, j, dx / r, dy / r, settings[COLLAPSE_DT])
-            ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
-            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
-            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
-            tags[0, CLUSTER] = i
-            tags[1, CLUSTER] = j
-            size = 2
-            if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
-                size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
-                                    bnd_params, np.int64(2), t, np.int64(0))
-                release_cluster(tags, size)
-            rapid = False
-            for q in range(size):
-                rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
-            for q in range(size):
-                k = tags[q, CLUSTER]
-                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
-                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
-            if rapid:
-                status = COLLAPSE
-                result_int[COLLAPSE_I] = i
-                result_int[COLLAPSE_J] = j
-                break
-        elif kind == WALL:
+                physical = False
+            else:
+                counts[EV_PAIR] += 1
+                result_int[LAST_KIND] = EV_PAIR
+                result_int[LAST_I] = i
+                result_int[LAST_J] = j
+                advance(P, tags, ledger, i, t)
+                advance(P, tags, ledger, j, t)
+                dx, dy = boundary_image(P[i, X] - P[j, X], P[i, Y] - P[j, Y], bnd_params)
+                r = math.sqrt(dx * dx + dy * dy)
+                e0 = kinetic_energy(P, i) + kinetic_energy(P, j)
+                collision_pair(P, i, j, dx / r, dy / r, t, tlast, coll_params)
+                unresolved_pair_bounce(P, i, j, dx / r, dy / r, settings[COLLAPSE_DT])
+                ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
+                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
+                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
+                tags[1, CLUSTER] = j
+                size = 2
+                if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
+                    size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int,
+                                        sub_params, bnd_params, np.int64(2), t, np.int64(0))
+                    release_cluster(tags, size)
+                for q in range(size):
+                    rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
+                if rapid:
+                    result_int[COLLAPSE_I] = i
+                    result_int[COLLAPSE_J] = j
+        elif pred_i[i, KIND] == WALL:
             counts[EV_WALL] += 1
             result_int[LAST_KIND] = EV_WALL
             result_int[LAST_I] = i
             result_int[LAST_J] = pred_i[i, PARTNER]
             advance(P, tags, ledger, i, t)
             nx, ny = boundary_wall_normal(P, i, pred_i[i, PARTNER], bnd_params)
-            tags[0, CLUSTER] = i  # the sphere meets the wall with its contact cluster, as one body
+            # the sphere meets the wall with its contact cluster, as one body
             size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
                                 bnd_params, np.int64(1), t, np.int64(1))
             release_cluster(tags, size)
@@ -555,21 +565,14 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                 unresolved_wall_bounce(P, k, nx, ny, settings[COLLAPSE_DT])
                 e0 -= kinetic_energy(P, k)
             ledger[LEDGER_WALL] += e0
-            rapid = False
             for q in range(size):
                 rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
-            for q in range(size):
+            for q in range(size):  # every member's new segment begins before any is predicted
                 begin_segment(P, tags, pred_t, ledger, nphase, sub_params, tags[q, CLUSTER], t)
-            for q in range(size):  # predicted once every member's new segment has begun
-                k = tags[q, CLUSTER]
-                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
-                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
             if rapid:
-                status = COLLAPSE
                 result_int[COLLAPSE_I] = i
                 result_int[COLLAPSE_J] = -1
-                break
-        elif kind == SEGMENT_END:
+        elif pred_i[i, KIND] == SEGMENT_END:
             advance(P, tags, ledger, i, t)
             chan = tags[i, CHAN]
             e0 = kinetic_energy(P, i)
@@ -581,12 +584,20 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             result_int[LAST_I] = i
             result_int[LAST_J] = -1
             counts[result_int[LAST_KIND]] += 1
-            predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
         else:
             # nothing predicted for this sphere (resting): park it
             pred_t[i, EVENT_TIME] = INF
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, i)
+            repredict = False
+            physical = False
+        for q in range(size):
+            k = tags[q, CLUSTER]
+            if repredict:
+                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
+            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
+        if rapid:
+            status = COLLAPSE
+            break
+        if not physical:
             continue
         if stop_at_rest and nphase[REST] == P.shape[0]:
             status = ALL_REST
