@@ -210,10 +210,18 @@ def bench_startup(repeats):
     med = [tuple(statistics.median(x[k] for x in runs) for k in range(2)) for runs in (colds, more, warms)]
     imp = statistics.median(w[2] for w in warms)
     registries = statistics.median(w[3] for w in warms)
+    floor = statistics.median(bare_numba_process() for _ in range(repeats))
     print(f"start-up (wall s, CPU s): cold process {med[0][0]:.1f}, {med[0][1]:.1f}; one more composition "
           f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s, "
-          f"numba's registries {registries:.2f} s)", flush=True)
-    return med[0], med[1], med[2], imp, registries
+          f"numba's registries {registries:.2f} s); a process that only imports numba {floor:.2f} s", flush=True)
+    return med[0], med[1], med[2], imp, registries, floor
+
+
+def bare_numba_process() -> float:
+    """Wall seconds of a fresh Python process that imports numba and exits: the floor under any cached start."""
+    w = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import numba"], check=True)
+    return time.perf_counter() - w
 
 
 def machine() -> str:
@@ -294,13 +302,14 @@ def markdown(rows, startup, load, path, args, others=None):
         lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
                                                           if r["system"] == "paper friction") + "."]
     if startup:
-        cold, more, warm, imp, registries = startup
+        cold, more, warm, imp, registries, floor = startup
         lines += ["", f"Start-up (fresh processes; wall s, CPU s): the paper's composition compiled with empty caches "
                       f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
                       f"composition, the shared kernels cached, {more[0]:.1f} s, {more[1]:.1f} s; a process that loads "
                       f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` is "
                       f"{imp:.2f} s and numba's registries, which its first compiled call loads (`numba.np.arraymath`, "
-                      f"whose BLAS check imports `scipy.linalg`), {registries:.2f} s."]
+                      f"whose BLAS check imports `scipy.linalg`), {registries:.2f} s. A fresh process that only "
+                      f"imports numba and exits takes {floor:.2f} s: the floor under any cached start of a numba code."]
     lines += ["", "## Against the targets (issue 8)", "",
               "| target | measured | met? |", "| --- | --- | --- |"]
     def verdict(value, want, at_most=False):
@@ -320,8 +329,9 @@ def markdown(rows, startup, load, path, args, others=None):
         lines.append(f"| compile ≤ 10 s per composition | first {cold[0]:.1f} s wall, {cold[1]:.1f} s CPU; one more "
                      f"{more[0]:.1f} s wall, {more[1]:.1f} s CPU | first: {verdict(cold[0], 10, True)}; one more: "
                      f"{verdict(more[0], 10, True)} (wall) |")
-        lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU | wall "
-                     f"{verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)} |")
+        lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU (a process that only "
+                     f"imports numba: {floor:.2f} s) | wall {verdict(warm[0], 0.5, True)}; CPU "
+                     f"{verdict(warm[1], 0.5, True)} |")
     extra = os.path.join(ROOT, "benchmarks", "performance-notes.md")  # the page's prose and profile
     if os.path.exists(extra):
         lines += ["", open(extra).read().strip()]
