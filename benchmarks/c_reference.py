@@ -201,8 +201,10 @@ def gcc_version(binary) -> str:
 
 
 def provenance(args) -> str:
+    cpus = sorted(os.sched_getaffinity(0))
+    pinned = f"; both codes pinned to processor(s) {', '.join(map(str, cpus))}" if len(cpus) < os.cpu_count() else ""
     return (f"{machine()}; C binary {args.binary} built with {gcc_version(args.binary)}, "
-            f"EDMD commit {args.c_commit or 'not given'}; granframe commit {commit()}")
+            f"EDMD commit {args.c_commit or 'not given'}; granframe commit {commit()}{pinned}")
 
 
 #: granframe / C wanted by issue 8: its targets over the C code's rates in its table (1.7e6 / 1.13e6,

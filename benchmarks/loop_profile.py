@@ -14,6 +14,7 @@ Needs Linux ``perf`` (5.9 or newer)::
     python benchmarks/loop_profile.py --n 65536 --events 8000000
     python benchmarks/loop_profile.py --system friction --n 10000
     python benchmarks/loop_profile.py --markdown benchmarks/performance-notes.md   # the section of that page
+    python benchmarks/loop_profile.py --instructions 30      # the hottest machine instructions too
 
 Prints the share of the loop's samples per function, and the events per pair collision with the
 shares of cell crossings and stale predictions from the run's own event counts.
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import ctypes
 import json
 import os
 import re
@@ -73,12 +75,14 @@ def child(system: str, n: int, events: int, counts_path: str, control: str) -> N
                         if address:
                             entries[address] = f.name
     addresses = sorted(entries)
+    code = {}
     with open(f"/tmp/perf-{os.getpid()}.map", "w") as fh:
         for k, a in enumerate(addresses):
             size = min(addresses[k + 1] - a, 1 << 20) if k + 1 < len(addresses) else 1 << 16
             fh.write(f"{a:x} {size:x} granframe:{short_name(entries[a])}\n")
+            code[f"{a:x}"] = ctypes.string_at(a, min(size, 1 << 16)).hex()  # for --instructions
     with open(counts_path, "w") as fh:
-        json.dump(counts, fh)
+        json.dump({"counts": counts, "code": code}, fh)
 
 
 def short_name(symbol: str) -> str:
@@ -101,8 +105,9 @@ def short_name(symbol: str) -> str:
     return ".".join(module[1:] if module and module[0] == "granframe" else module) + "." + name
 
 
-def profile(system: str, n: int, events: int) -> tuple[list[tuple[str, float]], dict]:
-    """(function, share of the loop's samples) sorted by share, and the event counts of the window."""
+def profile(system: str, n: int, events: int) -> tuple[list[tuple[str, float]], dict, tuple]:
+    """(function, share of the loop's samples) sorted by share, the event counts of the window, and
+    (samples per instruction address, machine code per function start) for :func:`instructions`."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "nb"), GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"))
         data = os.path.join(tmp, "perf.data")
@@ -114,15 +119,45 @@ def profile(system: str, n: int, events: int) -> tuple[list[tuple[str, float]], 
                         "--child", system, str(n), str(events), counts_path, control], env=env, check=True)
         report = subprocess.run(["perf", "report", "-i", data, "--stdio", "--no-children", "--sort", "symbol"],
                                 capture_output=True, text=True, check=True).stdout
+        samples = subprocess.run(["perf", "script", "-i", data, "-F", "ip,sym"], capture_output=True, text=True,
+                                 check=True).stdout
         with open(counts_path) as fh:
-            counts = json.load(fh)
+            child_out = json.load(fh)
     shares = collections.Counter()
     for line in report.splitlines():
         m = re.match(r"\s*([\d.]+)%\s+\[\.\]\s+granframe:(\S+)", line)
         if m:
             shares[m.group(2)] += float(m.group(1))
     total = sum(shares.values()) or 1.0
-    return [(name, 100 * s / total) for name, s in shares.most_common()], counts
+    ips = collections.Counter(int(p[0], 16) for p in (line.split() for line in samples.splitlines())
+                              if len(p) >= 2 and p[1].startswith("granframe:"))
+    return [(name, 100 * s / total) for name, s in shares.most_common()], child_out["counts"], (ips, child_out["code"])
+
+
+def instructions(ips, code, top):
+    """The ``top`` instructions with most samples (share of the loop's samples, address, disassembly), and
+    per function the share of samples on push instructions: the arguments a call copies onto the stack."""
+    total = sum(ips.values()) or 1
+    hot, pushes = [], collections.Counter()
+    for start_hex, hexcode in code.items():
+        start = int(start_hex, 16)
+        mine = {ip: c for ip, c in ips.items() if start <= ip < start + len(hexcode) // 2}
+        if not mine:
+            continue
+        with tempfile.NamedTemporaryFile(suffix=".bin") as fh:
+            fh.write(bytes.fromhex(hexcode))
+            fh.flush()
+            listing = subprocess.run(["objdump", "-D", "-b", "binary", "-mi386:x86-64", f"--adjust-vma={start:#x}",
+                                      fh.name], capture_output=True, text=True, check=True).stdout
+        for line in listing.splitlines():
+            m = re.match(r"\s*([0-9a-f]+):\s+(?:[0-9a-f]{2} )+\s*(.*)", line)
+            if m and int(m.group(1), 16) in mine:
+                share = 100 * mine[int(m.group(1), 16)] / total
+                hot.append((share, m.group(1), m.group(2).strip()))
+                if m.group(2).startswith("push"):
+                    pushes[start_hex] += share
+    hot.sort(reverse=True)
+    return hot[:top], pushes
 
 
 def markdown(system: str, n: int, events: int, rows, counts) -> str:
@@ -153,11 +188,19 @@ def main():
     ap.add_argument("--n", type=int, default=4096, help="spheres")
     ap.add_argument("--events", type=int, default=4_000_000, help="events profiled after the melt")
     ap.add_argument("--markdown", help="replace the profile section of this page (between its markers)")
+    ap.add_argument("--instructions", type=int, default=0, metavar="K",
+                    help="also print the K hottest machine instructions (needs objdump) and the share of push "
+                         "instructions, the stack copies of call arguments")
     args = ap.parse_args()
-    rows, counts = profile(args.system, args.n, args.events)
+    rows, counts, samples = profile(args.system, args.n, args.events)
     for name, share in rows:
         print(f"{share:6.1f} %  {name}")
     print("events in the window:", counts)
+    if args.instructions:
+        hot, pushes = instructions(*samples, args.instructions)
+        print(f"push instructions (call arguments copied to the stack): {sum(pushes.values()):.1f} % of the samples")
+        for share, address, text in hot:
+            print(f"{share:6.2f} %  {address}  {text}")
     if args.markdown:
         text = open(args.markdown).read() if os.path.exists(args.markdown) else f"{BEGIN}\n{END}\n"
         if BEGIN not in text:
