@@ -46,7 +46,7 @@ import sys
 import tempfile
 import time
 
-from engine import busy_jiffies, commit, machine, other_load, own_cpu
+from engine import busy_jiffies, commit, machine, other_load, own_cpu, replace_section
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 PHI = 0.3  #: area fraction, as engine.elastic_disks
@@ -243,19 +243,6 @@ def section(rows, header, others) -> str:
     return "\n".join(lines)
 
 
-def write_section(text, path):
-    """Replace the section between the markers in ``path`` (appended if it has none)."""
-    page = open(path).read() if os.path.exists(path) else ""
-    if BEGIN in page:
-        head, rest = page.split(BEGIN)
-        page = head + text + rest.split(END)[1]
-    else:
-        page = page.rstrip("\n") + ("\n\n" if page else "") + text + "\n"
-    with open(path, "w") as fh:
-        fh.write(page)
-    print(f"wrote {path}")
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--binary", required=True, help="the built C program (mdhdd)")
@@ -274,7 +261,7 @@ def main():
     others = other_load(start, time.perf_counter() - t0)
     print(f"other processes kept {others:.2f} processors busy")
     if args.markdown:
-        write_section(section(rows, header, others), args.markdown)
+        replace_section(args.markdown, section(rows, header, others), BEGIN, END)
 
 
 if __name__ == "__main__":

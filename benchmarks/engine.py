@@ -340,6 +340,20 @@ def markdown(rows, startup, load, path, args, others=None):
     print(f"wrote {path}")
 
 
+def replace_section(path, text, begin, end):
+    """Put ``text`` (a section from the marker ``begin`` to ``end``) in place of that section of the page at
+    ``path``, or at its end if it has none (a new page if there is none)."""
+    page = open(path).read() if os.path.exists(path) else ""
+    if begin in page:
+        head, rest = page.split(begin, 1)
+        page = head + text + rest.split(end, 1)[1]
+    else:
+        page = page.rstrip("\n") + ("\n\n" if page else "") + text + "\n"
+    with open(path, "w") as fh:
+        fh.write(page)
+    print(f"wrote {path}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="*", default=[1024, 4096, 65536, 1_000_000],

@@ -136,9 +136,9 @@ def profile(system: str, n: int, events: int) -> tuple[list[tuple[str, float]], 
 
 def instructions(ips, code, top):
     """The ``top`` instructions with most samples (share of the loop's samples, address, disassembly), and
-    per function the share of samples on push instructions: the arguments a call copies onto the stack."""
+    the share of samples on push instructions: the arguments calls copy onto the stack."""
     total = sum(ips.values()) or 1
-    hot, pushes = [], collections.Counter()
+    hot, pushes = [], 0.0
     for start_hex, hexcode in code.items():
         start = int(start_hex, 16)
         mine = {ip: c for ip, c in ips.items() if start <= ip < start + len(hexcode) // 2}
@@ -155,7 +155,7 @@ def instructions(ips, code, top):
                 share = 100 * mine[int(m.group(1), 16)] / total
                 hot.append((share, m.group(1), m.group(2).strip()))
                 if m.group(2).startswith("push"):
-                    pushes[start_hex] += share
+                    pushes += share
     hot.sort(reverse=True)
     return hot[:top], pushes
 
@@ -198,20 +198,14 @@ def main():
     print("events in the window:", counts)
     if args.instructions:
         hot, pushes = instructions(*samples, args.instructions)
-        print(f"push instructions (call arguments copied to the stack): {sum(pushes.values()):.1f} % of the samples")
+        print(f"push instructions (call arguments copied to the stack): {pushes:.1f} % of the samples")
         for share, address, text in hot:
             print(f"{share:6.2f} %  {address}  {text}")
     if args.markdown:
-        text = open(args.markdown).read() if os.path.exists(args.markdown) else f"{BEGIN}\n{END}\n"
-        if BEGIN not in text:
-            text += f"\n{BEGIN}\n{END}\n"
-        head, rest = text.split(BEGIN)
-        _, tail = rest.split(END)
+        import engine
+
         # made before the page is opened, so that the commit it names is a clean tree
-        text = head + markdown(args.system, args.n, args.events, rows, counts) + tail
-        with open(args.markdown, "w") as fh:
-            fh.write(text)
-        print(f"wrote {args.markdown}")
+        engine.replace_section(args.markdown, markdown(args.system, args.n, args.events, rows, counts), BEGIN, END)
 
 
 if __name__ == "__main__":
