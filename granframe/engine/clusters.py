@@ -33,18 +33,28 @@ def merge_rigid(P, members, column, count):
     (Σ m |v|² = M |V|² + Σ m |v − V|²); what is removed is the energy of the relative motion. With
     one velocity and one a ω the spheres have one slip velocity u = v − a ω × ẑ, so every built-in
     substrate gives them the same acceleration and the same segment ends, whatever their radii:
-    the cluster moves on as one body. Means are taken relative to the first member, so that members
-    already moving as one are left exactly as they are. ``members`` is an int array whose column
-    ``column`` lists the spheres (rows of ``P``). SI units.
+    the cluster moves on as one body. Means are taken relative to a reference member, so that members
+    already moving as one are left exactly as they are: for the velocity the heaviest member, for the
+    spin the one of largest I/a² (the first of equals), so that the mean is never the small
+    difference of a light member's large motion and the others' pull, and the conserved sums keep
+    the precision of their largest terms. ``members`` is an int array whose column ``column`` lists
+    the spheres (rows of ``P``). SI units.
     """
-    first = members[0, column]
+    rv = members[0, column]
+    rw = rv
+    for q in range(1, count):
+        k = members[q, column]
+        if P[k, MASS] > P[rv, MASS]:
+            rv = k
+        if P[k, INERTIA] / P[k, RADIUS] ** 2 > P[rw, INERTIA] / P[rw, RADIUS] ** 2:
+            rw = k
     m_sum = 0.0
     k_sum = 0.0
     dvx = 0.0
     dvy = 0.0
     dwx = 0.0
     dwy = 0.0
-    a0 = P[first, RADIUS]
+    a0 = P[rw, RADIUS]
     for q in range(count):
         k = members[q, column]
         m = P[k, MASS]
@@ -52,14 +62,14 @@ def merge_rigid(P, members, column, count):
         a = P[k, RADIUS]
         m_sum += m
         k_sum += w
-        dvx += m * (P[k, VX] - P[first, VX])
-        dvy += m * (P[k, VY] - P[first, VY])
-        dwx += w * (a * P[k, WX] - a0 * P[first, WX])
-        dwy += w * (a * P[k, WY] - a0 * P[first, WY])
-    vx = P[first, VX] + dvx / m_sum
-    vy = P[first, VY] + dvy / m_sum
-    wx = a0 * P[first, WX] + dwx / k_sum
-    wy = a0 * P[first, WY] + dwy / k_sum
+        dvx += m * (P[k, VX] - P[rv, VX])
+        dvy += m * (P[k, VY] - P[rv, VY])
+        dwx += w * (a * P[k, WX] - a0 * P[rw, WX])
+        dwy += w * (a * P[k, WY] - a0 * P[rw, WY])
+    vx = P[rv, VX] + dvx / m_sum
+    vy = P[rv, VY] + dvy / m_sum
+    wx = a0 * P[rw, WX] + dwx / k_sum
+    wy = a0 * P[rw, WY] + dwy / k_sum
     for q in range(count):
         k = members[q, column]
         a = P[k, RADIUS]
