@@ -122,9 +122,7 @@ def main() -> None:
         lines.append(f"| the other {len(rest)} functions | {sum(full['count'][name] for name, _ in rest)} | "
                      f"{sum(s for _, s in rest):.2f} (median {sorted(s for _, s in rest)[len(rest) // 2]:.2f}) |")
     lines.append(END)
-    print("\n".join(lines))
-    if args.markdown:
-        engine.replace_section(args.markdown, "\n".join(lines), BEGIN, END)
+    engine.publish_section("\n".join(lines), args.markdown, BEGIN, END)
 
 
 if __name__ == "__main__":

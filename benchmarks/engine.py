@@ -354,6 +354,13 @@ def replace_section(path, text, begin, end):
     print(f"wrote {path}")
 
 
+def publish_section(text, path, begin, end):
+    """Print a generated section and, if ``path`` is given, put it in place of its section of that page."""
+    print(text)
+    if path:
+        replace_section(path, text, begin, end)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="*", default=[1024, 4096, 65536, 1_000_000],

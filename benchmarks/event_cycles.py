@@ -171,17 +171,11 @@ def probe_cost() -> tuple[float, float]:
     """Ticks between two consecutive counter reads in compiled code (median of many), and the counter's
     ticks per second (over 0.5 s of wall clock)."""
     import numpy as np
-    from llvmlite import ir
-    from numba import types
     from numba import njit
-    from numba.core.extending import intrinsic
 
-    @intrinsic
-    def rdtsc(typingctx):
-        def codegen(context, builder, signature, args):
-            fn = builder.module.declare_intrinsic("llvm.readcyclecounter", fnty=ir.FunctionType(ir.IntType(64), []))
-            return builder.call(fn, [])
-        return types.int64(), codegen
+    probe = {}
+    exec(PROBE_MODULE, probe)  # the same counter read as the probed loop's
+    rdtsc = probe["rdtsc"]
 
     @njit
     def gaps(out):
@@ -292,9 +286,7 @@ def main() -> None:
                 probed.append(run_child(pkg, args.system, n, args.events, tmp, f"probed{n}-{k}"))
             lines += [""] + report(args.system, n, probed, plain, gap, hz)
     lines.append(END)
-    print("\n".join(lines))
-    if args.markdown:
-        engine.replace_section(args.markdown, "\n".join(lines), BEGIN, END)
+    engine.publish_section("\n".join(lines), args.markdown, BEGIN, END)
 
 
 if __name__ == "__main__":
