@@ -1,4 +1,5 @@
-"""Robust earliest-contact times (granframe.core.roots.first_contact) against independent roots.
+"""Robust earliest-contact times (granframe.core.roots.first_contact) against independent roots, and
+the closed-form cell-face crossings (granframe.engine.cells) against first_contact.
 
 References: quartics built from chosen roots (the answer is known exactly), numpy.roots with a
 sign check, dense sampling of the gap, and the closed-form roots of quadratics. The criterion is
@@ -10,10 +11,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, event, given
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
 from granframe.core.roots import first_contact
+from granframe.engine.cells import _face_reach
 
 INF = math.inf
 
@@ -136,6 +138,22 @@ def test_quadratic_closed_form(c0, c1, c2, hi):
         assert got == INF
     else:
         assert got == pytest.approx(want, rel=1e-12)
+
+
+@settings(max_examples=400)  # about one in ten has its root inside the window
+@given(st.one_of(st.floats(1e-3, 10.0), st.floats(-1e-3, 0.0)), st.floats(-10.0, 10.0), st.floats(-10.0, 10.0),
+       st.floats(0.0, 1.0), st.floats(0.0, 100.0))
+def test_face_crossing_closed_form_agrees_with_first_contact(g0, g1, g2, lo, width):
+    """A cell face's crossing (the gap g0 + g1 s + g2 s² to the face, closed-form roots) against the
+    iterated search: the same decisions (never, now, or within the window), the same root."""
+    hi = lo + width
+    got = _face_reach(g0, g1, g2, lo, hi)
+    want = first_contact(g0, g1, g2, 0.0, 0.0, lo, hi)
+    if want == INF or want == lo:
+        assert got == want
+    else:
+        event("root inside the window")
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-15)
 
 
 @pytest.mark.parametrize("c0", [0.0, -1e-18, -1e-12])
