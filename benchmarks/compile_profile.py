@@ -1,13 +1,13 @@
 """Where a cold compile's time goes: seconds per compiled function, and how much LLVM's optimiser takes.
 
-Compiles (``--repeats`` times, interleaved with the second kind below) the paper's composition as the start-up line of ``benchmarks/engine.py`` does (50 spheres
+Compiles the paper's composition as the start-up line of ``benchmarks/engine.py`` does (50 spheres
 on a lattice, the paper's collision rule and substrate, inelastic walls; no start protocol) in a
-fresh process with empty caches, and records numba's compile events: each function's own compile
-time (its callees' compiles subtracted) and how many functions were compiled, and numba's
-lowering to LLVM and machine code summed over them. A second fresh process compiles the same with
-``NUMBA_OPT=0`` (LLVM's optimisation passes at level 0): the difference bounds what the optimiser
-costs. Prints a table; ``--markdown PAGE``
-replaces its section of that page::
+fresh process with empty caches, ``--repeats`` times, and records numba's compile events: each
+function's own compile time (its callees' compiles subtracted), how many functions were compiled,
+and numba's lowering to LLVM and machine code summed over them. Interleaved with those, fresh
+processes compile the same with ``NUMBA_OPT=0`` (LLVM's optimisation passes at level 0): the
+difference bounds what the optimiser costs. Prints a table; ``--markdown PAGE`` replaces its
+section of that page::
 
     python benchmarks/compile_profile.py
     python benchmarks/compile_profile.py --markdown benchmarks/performance-notes.md
