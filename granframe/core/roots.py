@@ -12,7 +12,8 @@ trajectories of spheres on a substrate.
 The interval is split at the critical points of g (roots of g′, found the same way one degree
 lower) into monotone pieces; within a piece a root is bracketed and refined by safeguarded
 Newton iteration. No step of this depends on the leading coefficient being large, so nearly equal
-accelerations (tiny quartic terms) are handled as well as exact ones.
+accelerations (tiny quartic terms) are handled as well as exact ones. A gap of degree ≤ 2 (a wall or a
+cell face) has one vertex and its roots in closed form.
 """
 
 import math
@@ -135,25 +136,60 @@ def first_contact(c0, c1, c2, c3, c4, lo, hi):
     """Earliest approach-contact of the gap g(s) = Σ c_k s^k in [lo, hi], or inf.
 
     See the module docstring for the criterion. ``lo`` may be 0 and ``hi`` may be inf (only for
-    polynomials of degree ≤ 2 that open upward or are linear).
+    polynomials of degree ≤ 2 that open upward or are linear). A gap of degree ≤ 2 takes
+    :func:`quadratic_contact`, any other :func:`general_contact`.
+    """
+    if c4 == 0.0 and c3 == 0.0:
+        return quadratic_contact(c0, c1, c2, lo, hi)
+    return general_contact(c0, c1, c2, c3, c4, lo, hi)
+
+
+@kernel(inline=True)
+def quadratic_contact(g0, g1, g2, lo, hi):
+    """Earliest s in [lo, hi] at which g0 + g1 s + g2 s² reaches 0 while decreasing, or inf.
+
+    The criterion of :func:`first_contact` for a gap of degree ≤ 2, piece by piece between the
+    ends and the vertex: a decreasing piece with g ≤ 0 at its start is a contact at that start;
+    one with g > 0 there and g ≤ 0 at its end (or unbounded) holds one root, taken in closed form
+    (the quadratic formula without cancellation) and kept inside the piece against round-off.
     """
     if not (hi >= lo):
         return INF
-    if c4 == 0.0 and c3 == 0.0:
-        # quadratic gap: one possible critical point
-        n = 0
-        k = INF
-        if c2 != 0.0:
-            sc = -c1 / (2.0 * c2)
-            if lo < sc < hi:
-                n = 1
-                k = sc
-        pts = (lo, k, hi)
-    else:
-        n, k1, k2, k3 = _cubic_roots_in(c1, 2.0 * c2, 3.0 * c3, 4.0 * c4, lo, hi)
-        pts4 = (lo, k1, k2, k3, hi)
-        return _scan4(c0, c1, c2, c3, c4, pts4, n, hi)
-    return _scan2(c0, c1, c2, pts, n, hi)
+    sc = INF
+    if g2 != 0.0:
+        sc = -g1 / (2.0 * g2)
+    a = lo
+    for piece in range(2):
+        b = sc if (piece == 0 and lo < sc < hi) else hi
+        m = 0.5 * (a + b) if b < INF else a + 1.0 + abs(a)
+        if g1 + 2.0 * g2 * m < 0.0:  # decreasing piece
+            if g0 + a * (g1 + a * g2) <= 0.0:
+                return a
+            if b == INF or g0 + b * (g1 + b * g2) <= 0.0:
+                if g2 == 0.0:
+                    r = -g0 / g1
+                else:
+                    sq = math.sqrt(max(g1 * g1 - 4.0 * g2 * g0, 0.0))
+                    q = -0.5 * (g1 + sq) if g1 >= 0.0 else -0.5 * (g1 - sq)
+                    r1 = q / g2
+                    r2 = g0 / q if q != 0.0 else r1
+                    # the piece holds one root: the nearer to it of the two (both can be off by round-off)
+                    r = r1 if max(a - r1, r1 - b, 0.0) <= max(a - r2, r2 - b, 0.0) else r2
+                return min(max(r, a), b)
+        if b >= hi:
+            break
+        a = b
+    return INF
+
+
+@kernel
+def general_contact(c0, c1, c2, c3, c4, lo, hi):
+    """:func:`first_contact` for any gap of degree ≤ 4 and finite ``hi``: the interval split at the roots of g′
+    (:func:`_cubic_roots_in`), each decreasing piece's root bracketed and refined (:func:`bracketed_root`)."""
+    if not (hi >= lo):
+        return INF
+    n, k1, k2, k3 = _cubic_roots_in(c1, 2.0 * c2, 3.0 * c3, 4.0 * c4, lo, hi)
+    return _scan4(c0, c1, c2, c3, c4, (lo, k1, k2, k3, hi), n, hi)
 
 
 @kernel
@@ -183,17 +219,6 @@ def _piece_contact(c0, c1, c2, c3, c4, a, b):
     if poly4(c0, c1, c2, c3, c4, b) > 0.0:
         return INF
     return bracketed_root(c0, c1, c2, c3, c4, a, b)
-
-
-@kernel
-def _scan2(c0, c1, c2, pts, n, hi):
-    for p in range(n + 1):
-        a = pts[p]
-        b = pts[p + 1] if p < n else hi
-        r = _piece_contact(c0, c1, c2, 0.0, 0.0, a, b)
-        if r < INF:
-            return r
-    return INF
 
 
 @kernel

@@ -12,6 +12,7 @@ import math
 
 from granframe.core.kernel import kernel
 from granframe.core.layout import AX, AY, TLOC, VX, VY, X, Y
+from granframe.core.roots import quadratic_contact
 from granframe.engine.tables import (
     CELL,
     CELL_WX,
@@ -122,46 +123,6 @@ def _apart_until(g0, g1, g2, lo, upto):
 
 
 @kernel(inline=True)
-def _face_reach(g0, g1, g2, lo, hi):
-    """Earliest s in [lo, hi] at which the gap g0 + g1 s + g2 s² to a face reaches 0 while decreasing, or inf.
-
-    The criterion of :func:`granframe.core.roots.first_contact` for a quadratic, piece by piece
-    between the ends and the vertex, with the same decisions (the gap's signs at the pieces' ends),
-    but the root of a decreasing piece in closed form (the quadratic formula without cancellation)
-    instead of iterated: a crossing is bookkeeping, and its time needs the root to round-off, not
-    the general search of a quartic. g ≤ 0 at the start of a decreasing piece is a crossing at
-    that start.
-    """
-    if not (hi >= lo):
-        return INF
-    sc = INF
-    if g2 != 0.0:
-        sc = -g1 / (2.0 * g2)
-    a = lo
-    for piece in range(2):
-        b = sc if (piece == 0 and lo < sc < hi) else hi
-        m = 0.5 * (a + b) if b < INF else a + 1.0 + abs(a)
-        if g1 + 2.0 * g2 * m < 0.0:  # decreasing piece
-            if g0 + a * (g1 + a * g2) <= 0.0:
-                return a
-            if b == INF or g0 + b * (g1 + b * g2) <= 0.0:
-                if g2 == 0.0:
-                    r = -g0 / g1
-                else:
-                    sq = math.sqrt(max(g1 * g1 - 4.0 * g2 * g0, 0.0))
-                    q = -0.5 * (g1 + sq) if g1 >= 0.0 else -0.5 * (g1 - sq)
-                    r1 = q / g2
-                    r2 = g0 / q if q != 0.0 else r1
-                    # the piece holds one root: the nearer to it of the two (both can be off by round-off)
-                    r = r1 if max(a - r1, r1 - b, 0.0) <= max(a - r2, r2 - b, 0.0) else r2
-                return min(max(r, a), b)
-        if b >= hi:
-            break
-        a = b
-    return INF
-
-
-@kernel(inline=True)
 def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi, upto):
     """Earliest s in [lo, hi] at which x + v s + ha s² leaves the cell [c w, (c+1) w) of ``nc`` cells.
 
@@ -187,12 +148,12 @@ def _axis_exit(x, v, ha, c, nc, w, periodic, lo, hi, upto):
             d = 0
         return best, d
     if (periodic or c < nc - 1) and not _apart_until((c + 1) * w - x, -v, -ha, lo, upto):
-        s = _face_reach((c + 1) * w - x, -v, -ha, lo, hi)
+        s = quadratic_contact((c + 1) * w - x, -v, -ha, lo, hi)
         if s < best:
             best = s
             d = 1
     if (periodic or c > 0) and not _apart_until(x - c * w, v, ha, lo, upto):
-        s = _face_reach(x - c * w, v, ha, lo, hi)
+        s = quadratic_contact(x - c * w, v, ha, lo, hi)
         if s < best:
             best = s
             d = -1
