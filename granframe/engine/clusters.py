@@ -42,19 +42,27 @@ def merge_rigid(P, members, column, count):
     """
     rv = members[0, column]
     rw = rv
+    m_ref = P[rv, MASS]
+    w_ref = P[rv, INERTIA] / P[rv, RADIUS] ** 2
     for q in range(1, count):
         k = members[q, column]
-        if P[k, MASS] > P[rv, MASS]:
-            rv = k
-        if P[k, INERTIA] / P[k, RADIUS] ** 2 > P[rw, INERTIA] / P[rw, RADIUS] ** 2:
-            rw = k
+        m = P[k, MASS]
+        if m > m_ref:
+            rv, m_ref = k, m
+        w = P[k, INERTIA] / P[k, RADIUS] ** 2
+        if w > w_ref:
+            rw, w_ref = k, w
+    vx0 = P[rv, VX]
+    vy0 = P[rv, VY]
+    a0 = P[rw, RADIUS]
+    wx0 = a0 * P[rw, WX]
+    wy0 = a0 * P[rw, WY]
     m_sum = 0.0
     k_sum = 0.0
     dvx = 0.0
     dvy = 0.0
     dwx = 0.0
     dwy = 0.0
-    a0 = P[rw, RADIUS]
     for q in range(count):
         k = members[q, column]
         m = P[k, MASS]
@@ -62,14 +70,14 @@ def merge_rigid(P, members, column, count):
         a = P[k, RADIUS]
         m_sum += m
         k_sum += w
-        dvx += m * (P[k, VX] - P[rv, VX])
-        dvy += m * (P[k, VY] - P[rv, VY])
-        dwx += w * (a * P[k, WX] - a0 * P[rw, WX])
-        dwy += w * (a * P[k, WY] - a0 * P[rw, WY])
-    vx = P[rv, VX] + dvx / m_sum
-    vy = P[rv, VY] + dvy / m_sum
-    wx = a0 * P[rw, WX] + dwx / k_sum
-    wy = a0 * P[rw, WY] + dwy / k_sum
+        dvx += m * (P[k, VX] - vx0)
+        dvy += m * (P[k, VY] - vy0)
+        dwx += w * (a * P[k, WX] - wx0)
+        dwy += w * (a * P[k, WY] - wy0)
+    vx = vx0 + dvx / m_sum
+    vy = vy0 + dvy / m_sum
+    wx = wx0 + dwx / k_sum
+    wy = wy0 + dwy / k_sum
     for q in range(count):
         k = members[q, column]
         a = P[k, RADIUS]
