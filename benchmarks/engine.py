@@ -210,17 +210,46 @@ def bench_startup(repeats):
     med = [tuple(statistics.median(x[k] for x in runs) for k in range(2)) for runs in (colds, more, warms)]
     imp = statistics.median(w[2] for w in warms)
     registries = statistics.median(w[3] for w in warms)
-    floor = statistics.median(bare_numba_process() for _ in range(repeats))
+    bare, called = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):  # interleaved
+            bare.append(bare_numba_process())
+            called.append(cached_numba_process(tmp))
+    floor = (statistics.median(bare), statistics.median(called))
     print(f"start-up (wall s, CPU s): cold process {med[0][0]:.1f}, {med[0][1]:.1f}; one more composition "
           f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s, "
-          f"numba's registries {registries:.2f} s); a process that only imports numba {floor:.2f} s", flush=True)
+          f"numba's registries {registries:.2f} s); a process that only imports numba {floor[0]:.2f} s, one that "
+          f"also calls one cached function {floor[1]:.2f} s", flush=True)
     return med[0], med[1], med[2], imp, registries, floor
 
 
 def bare_numba_process() -> float:
-    """Wall seconds of a fresh Python process that imports numba and exits: the floor under any cached start."""
+    """Wall seconds of a fresh Python process that imports numba and exits."""
     w = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import numba"], check=True)
+    return time.perf_counter() - w
+
+
+CACHED_CALL = """
+import numba, numpy
+@numba.njit(cache=True)
+def first(a):
+    return a[0] + 1.0
+first(numpy.zeros(3))
+"""
+
+
+def cached_numba_process(tmp) -> float:
+    """Wall seconds of a fresh Python process that imports numba and calls one trivial function from numba's
+    cache (filled by a first, untimed process in ``tmp``): the floor under any cached start of a numba code."""
+    module = os.path.join(tmp, "cached_call.py")
+    env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
+    if not os.path.exists(module):
+        with open(module, "w") as fh:
+            fh.write(CACHED_CALL)
+        subprocess.run([sys.executable, module], env=env, check=True)
+    w = time.perf_counter()
+    subprocess.run([sys.executable, module], env=env, check=True)
     return time.perf_counter() - w
 
 
@@ -309,7 +338,8 @@ def markdown(rows, startup, load, path, args, others=None):
                       f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` is "
                       f"{imp:.2f} s and numba's registries, which its first compiled call loads (`numba.np.arraymath`, "
                       f"whose BLAS check imports `scipy.linalg`), {registries:.2f} s. A fresh process that only "
-                      f"imports numba and exits takes {floor:.2f} s: the floor under any cached start of a numba code."]
+                      f"imports numba and exits takes {floor[0]:.2f} s; one that also calls a one-line function "
+                      f"from numba's cache {floor[1]:.2f} s: the floor under any cached start of a numba code."]
     lines += ["", "## Against the targets (issue 8)", "",
               "| target | measured | met? |", "| --- | --- | --- |"]
     def verdict(value, want, at_most=False):
@@ -329,9 +359,10 @@ def markdown(rows, startup, load, path, args, others=None):
         lines.append(f"| compile ≤ 10 s per composition | first {cold[0]:.1f} s wall, {cold[1]:.1f} s CPU; one more "
                      f"{more[0]:.1f} s wall, {more[1]:.1f} s CPU | first: {verdict(cold[0], 10, True)}; one more: "
                      f"{verdict(more[0], 10, True)} (wall) |")
-        lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU (a process that only "
-                     f"imports numba: {floor:.2f} s) | wall {verdict(warm[0], 0.5, True)}; CPU "
-                     f"{verdict(warm[1], 0.5, True)} |")
+        lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU (a process that "
+                     f"imports numba and calls one cached function: {floor[1]:.2f} s) | wall "
+                     f"{verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)}; above that floor "
+                     f"{warm[0] - floor[1]:.2f} s |")
     extra = os.path.join(ROOT, "benchmarks", "performance-notes.md")  # the page's prose and profile
     if os.path.exists(extra):
         lines += ["", open(extra).read().strip()]
