@@ -7,6 +7,7 @@ import math
 import re
 import shutil
 import string
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -116,10 +117,11 @@ def test_quick_tables(quick):
 
 
 #: the verdicts quick mode must give for the claims it can decide (2 seeds, N ≤ 1000, 200 collisions per
-#: sphere of thermalisation); each is decided by the runs, and changes of the physics can change it (C10a:
-#: with contact clusters N = 1000 rests 0.23 s later than N = 500 on these seeds, before them 0.03 s sooner)
+#: sphere of thermalisation); each is decided by the runs, and changes of the physics can change it (C10a, over
+#: seeds 1, 2 and the extra seed 3 of the times to rest: N = 1000 rests 0.04 s sooner than N = 500, 3.39 against
+#: 3.43 s, at 775abe9; over seeds 1, 2 alone it rested 0.06 s later)
 QUICK_VERDICTS = {
-    "C1": C.REPRODUCED, "C7": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.NOT_REPRODUCED,
+    "C1": C.REPRODUCED, "C7": C.REPRODUCED, "C9": C.REPRODUCED, "C10a": C.QUALITATIVE,
     "T1": C.NOT_REPRODUCED, "T1b": C.NOT_REPRODUCED, "T2": C.REPRODUCED,
     "C10b": C.NOT_DECIDED, "C10c": C.NOT_DECIDED, "C11b": C.NOT_DECIDED, "C12": C.NOT_DECIDED, "C13": C.NOT_DECIDED,
 }
@@ -131,6 +133,41 @@ def test_quick_verdicts(quick):
     assert {k: got[k] for k in QUICK_VERDICTS} == QUICK_VERDICTS
     assert {c["id"]: c["verdict"] for c in summary["start"] + summary["checks"]} == {
         "S1": C.PASS, "S2": C.PASS, "S3": C.PASS, "K1": C.PASS, "K2": C.PASS, "K3": C.PASS}
+
+
+def test_extra_seeds_of_the_times_to_rest_change_nothing_else(quick, tmp_path):
+    """The runs of the extra seeds (runs.REST_RUNS) are read by C10a–c alone: without them every other claim,
+    listed item, table and figure comes out the same (K3 lists them in a clause of its own)."""
+    from granframe.paper.figures import write_figures
+    from granframe.paper.tables import write_tables
+
+    out, summary = quick
+    plan, results = summary["plan"], summary["results"]
+    extra = [r for r in results if r["name"] == runs.REST_RUNS]
+    assert len(extra) == 3 * len(plan.rest_seeds) and {r["seed"] for r in extra} == set(plan.rest_seeds)
+    assert {r["tag"] for r in extra} == set(runs.rest_points(plan)) and all(r["reason"] == "all_rest" for r in extra)
+    main = [r for r in results if r["name"] != runs.REST_RUNS]
+    with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # as granframe.paper.reproduce.main
+        rows1, rows2 = write_tables(plan, main, tmp_path, log=lambda *a: None)
+        figs = write_figures(plan, main, tmp_path, log=lambda *a: None)
+        alone = C.evaluate(plan, main, rows1, rows2)
+    assert repr((rows1, rows2)) == repr((summary["table1"], summary["table2"]))  # repr: NaN equals NaN
+    assert figs == summary["figures"]
+    for name in [*(f"{name}.png" for name in figs), "table1.md", "table1.csv", "table2.md", "table2.csv"]:
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+    c10 = {"C10a", "C10b", "C10c"}
+    assert repr([r for r in alone["claims"] if r["id"] not in c10]) == repr(
+        [r for r in summary["claims"] if r["id"] not in c10])
+    assert repr(alone["start"]) == repr(summary["start"])
+    k3 = {r["id"]: r for r in summary["checks"]}["K3"]
+    assert repr([r for r in alone["checks"] if r["id"] != "K3"]) == repr(
+        [r for r in summary["checks"] if r["id"] != "K3"])
+    assert k3["measured"].startswith({r["id"]: r for r in alone["checks"]}["K3"]["measured"] + "; over the ")
+    pooled = len(plan.seeds) + len(plan.rest_seeds)
+    assert "N = 500: " in (c10a := {r["id"]: r for r in summary["claims"]}["C10a"]["measured"])
+    assert f"s over {pooled} seeds;" in c10a
+    assert f"means over {pooled} seeds" in (out / "report.md").read_text()
 
 
 def test_tolerances_and_verdicts():

@@ -4,7 +4,8 @@ the numbers, and whether the claim's criterion holds).
 
 Every function takes a :class:`Context` (plan, run results and the rows of Tables I and II). Per-seed
 quantities are averaged over seeds (spread: standard deviation over seeds); the paper shows single
-runs. Times in s, speeds in m/s, energies in J.
+runs. The times to rest (C10a–c) pool the main seeds and the plan's extra seeds (``rest_seeds``, runs
+:data:`~granframe.paper.runs.REST_RUNS`), which nothing else reads. Times in s, speeds in m/s, energies in J.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from ..config import load_config
 from ..initial import expected_field_max
 from .results import (collapse_note, completed, factor, first_cross, last, norm_energy, pooled_losses, rates,
                       rest_vs_speed, select, slip_window, speed_distributions, stats, window_end)
-from .runs import FIELD_CELLS, FIG6_TIMES, SPEED_TIMES
+from .runs import FIELD_CELLS, FIG6_TIMES, REST_RUNS, SPEED_TIMES, seed_list
 from .scenarios import load_scenario
 
 #: clusters: spheres whose centres are at most (1 + CLUSTER_DELTA) contact distances apart are bonded
@@ -325,32 +326,42 @@ def walls_barely_matter(ctx, claim) -> Measured:
 # ----------------------------------------------------------------------------- times to rest
 
 
-def _rest(ctx, name, n):
-    return [r["time"] for r in completed(select(ctx.results, name, n))]
-
-
 def _rest_text(ctx, n) -> str:
     speeds, tr = rest_vs_speed(ctx.results, n)
     force = [r["time"] for r in completed(select(ctx.results, "rolling_law_force", n, only_completed=False))]
-    out = "; other start speeds (longest arrow at t = 0): " + ", ".join(
+    out = f"; seeds {seed_list(ctx.plan.seeds)} only: other start speeds (longest arrow at t = 0): " + ", ".join(
         f"{v:.3g} m/s → {np.mean(x):.2f} s" for v, x in zip(speeds, tr) if x)
     if force:
         out += f"; rolling deceleration (5/7) μ_r g: {np.mean(force):.2f} s"
     return out
 
 
+def _rest_pooled(ctx, name, n):
+    """(times to rest of the runs that ended normally, all runs) of scenario ``name`` at N = ``n``: the main
+    runs' seeds and the extra seeds of the plan (runs :data:`REST_RUNS`, :attr:`Plan.rest_seeds`) pooled."""
+    rs = select(ctx.results, name, n, only_completed=False) + select(ctx.results, REST_RUNS, (name, n),
+                                                                     only_completed=False)
+    return [r["time"] for r in completed(rs)], rs
+
+
+def _pooled_text(times) -> str:
+    mean, std = _seed_stats(times)
+    return f"{mean:.3g} ± {std:.2g} s over {len(times)} seeds"
+
+
 def rest_time(n):
-    """The measurement of the time to rest of N = ``n`` spheres with walls (qualitative: the larger system
-    stops sooner, as in the paper)."""
+    """The measurement of the time to rest of N = ``n`` spheres with walls, over the main and the extra seeds
+    (qualitative: the larger system stops sooner, as in the paper, over the same seeds)."""
 
     def measure(ctx, claim) -> Measured:
-        mean, std = _seed_stats(_rest(ctx, "walls_friction", n))
+        times, rs = _rest_pooled(ctx, "walls_friction", n)
+        mean, std = _seed_stats(times)
         sizes = sorted({500, ctx.plan.big})
-        means = [np.mean(_rest(ctx, "walls_friction", k)) for k in sizes]
-        text = (f"N = {n}: {mean:.3g} ± {std:.2g} s; " + ", ".join(f"N = {k}: {m:.3g} s" for k, m in zip(sizes, means)
-                                                                  if k != n)
-                + _rest_text(ctx, n)
-                + collapse_note(select(ctx.results, "walls_friction", n, only_completed=False)))
+        pooled = {k: _rest_pooled(ctx, "walls_friction", k) for k in sizes}
+        means = [np.mean(pooled[k][0]) for k in sizes]
+        text = (f"N = {n}: {_pooled_text(times)}; "
+                + ", ".join(f"N = {k}: {_pooled_text(pooled[k][0])}" for k in sizes if k != n)
+                + _rest_text(ctx, n) + collapse_note(rs))
         return Measured(mean, std, text, bool(means[-1] < means[0]))
 
     measure.__name__ = f"rest_time_{n}"
@@ -359,10 +370,12 @@ def rest_time(n):
 
 def periodic_rest_time(ctx, claim) -> Measured:
     big = ctx.plan.big
-    mean, std = _seed_stats(_rest(ctx, "periodic_friction", big))
-    walls = float(np.mean(_rest(ctx, "walls_friction", big)))
-    text = f"periodic N = {big}: {mean:.3g} ± {std:.2g} s; with walls {walls:.3g} s"
-    return Measured(mean, std, text, bool(mean > walls))
+    times, rs = _rest_pooled(ctx, "periodic_friction", big)
+    mean, std = _seed_stats(times)
+    walls, walls_rs = _rest_pooled(ctx, "walls_friction", big)
+    text = (f"periodic N = {big}: {_pooled_text(times)}; with walls {_pooled_text(walls)}"
+            + collapse_note(rs, "periodic") + collapse_note(walls_rs, "walls"))
+    return Measured(mean, std, text, bool(mean > np.mean(walls)))
 
 
 # ----------------------------------------------------------------------------- Fig. 6
@@ -467,5 +480,14 @@ def table1_closed_form_is_the_simulation(ctx, claim) -> Measured:
 
 
 def ledger_balance(ctx, claim) -> Measured:
-    worst = max(abs(r["ledger"]["balance"]) / r["e0"] for r in ctx.results if r["e0"] > 0)
-    return Measured(worst, 0.0, f"largest |balance|/E0 over {len(ctx.results)} runs: {worst:.1e}", worst < 1e-9)
+    """Over the main runs, then over the runs of the extra seeds of the times to rest (:data:`REST_RUNS`)."""
+    def worst(rs):
+        return max((abs(r["ledger"]["balance"]) / r["e0"] for r in rs if r["e0"] > 0), default=0.0)
+
+    main = [r for r in ctx.results if r["name"] != REST_RUNS]
+    extra = [r for r in ctx.results if r["name"] == REST_RUNS]
+    text = f"largest |balance|/E0 over {len(main)} runs: {worst(main):.1e}"
+    if extra:
+        text += f"; over the {len(extra)} runs of the extra seeds of the times to rest: {worst(extra):.1e}"
+    value = max(worst(main), worst(extra))
+    return Measured(value, 0.0, text, value < 1e-9)

@@ -22,6 +22,7 @@ from ..config import load_config
 from .figures import PAPER_SAYS
 from .provenance import digests, git_commit
 from .results import extrapolated_time, select
+from .runs import REST_RUNS, rest_points, seed_list
 from .scenarios import load_scenario
 from .tables import table_notes
 
@@ -112,6 +113,19 @@ def _study_text(out) -> str:
     if summary is None:
         return "Not run yet: `granframe reproduce --study --out` this folder writes it (then rerun the reproduction)."
     return section(summary)
+
+
+def _rest_seeds_text(plan) -> str:
+    """Which seeds the times to rest of claims C10a–c pool."""
+    if not plan.rest_seeds:
+        return "The times to rest (claims C10a–c) are seed means over the same seeds."
+    points = ", ".join(f"{'walls' if name == 'walls_friction' else 'periodic'} N = {n}"
+                       for name, n in rest_points(plan))
+    return (f"The times to rest (claims C10a–c) are means over {len(plan.seeds) + len(plan.rest_seeds)} seeds: "
+            f"seeds {seed_list(plan.seeds)} and seeds {seed_list(plan.rest_seeds)}, the latter run only at the points "
+            f"of those claims ({points}; runs `{REST_RUNS}` in the table of runs), thermalised and calibrated as the "
+            "main runs, run to rest and sampled at two times only. No other claim, figure or table reads them; the "
+            "energy-ledger check K3 lists them apart.")
 
 
 def _claims_table(rows) -> str:
@@ -208,7 +222,7 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
         "cores": os.cpu_count(),
         "quick_note": (" **Quick mode**: fewer seeds, smaller systems, shorter thermalisation — not the reference "
                        "numbers." if quick else ""),
-        "seeds": ", ".join(map(str, plan.seeds)), "collisions_per_particle": cpp,
+        "seeds": ", ".join(map(str, plan.seeds)), "rest_seeds": _rest_seeds_text(plan), "collisions_per_particle": cpp,
         "start_energy": _start_text(cfg.particles.initial, results),
         "e0_mean": e0.mean(), "e0_std": e0.std(), "n_main": cfg.particles.n,
         "diameter_mm": cfg.particles.diameter * 1e3, "density": cfg.particles.density or 7850.0,

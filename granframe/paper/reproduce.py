@@ -3,8 +3,9 @@
 ``main(out, quick=False)`` runs the scenarios of :mod:`granframe.paper.scenarios` for several seeds
 (and system sizes), writes the figures (PNG), Tables I and II (Markdown and CSV), ``claims.csv`` (the
 verdicts), ``checks.csv`` and ``report.md`` into ``out``, and prints how long each part took.
-``quick=True`` runs a reduced version (2 seeds, smaller systems, shorter thermalisation) for CI. Also
-``python -m granframe.paper.reproduce --out DIR [--quick]``. All quantities are SI (m, s, kg, J).
+``quick=True`` runs a reduced version (2 seeds and one more for the times to rest, smaller systems,
+shorter thermalisation) for CI. Also ``python -m granframe.paper.reproduce --out DIR [--quick]``. All
+quantities are SI (m, s, kg, J).
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ from .tables import write_tables
 
 
 def main(out, quick: bool = False, processes: int | None = None, log=print) -> dict:
-    """Run everything and write figures, tables, claims.csv and report.md into ``out``; returns a summary."""
+    """Run everything and write figures, tables, claims.csv and report.md into ``out``; returns a summary (with
+    the plan and the run results)."""
     w0 = time.perf_counter()
     plan = QUICK if quick else FULL
     out = Path(out)
@@ -46,7 +48,8 @@ def main(out, quick: bool = False, processes: int | None = None, log=print) -> d
     for c in cl["start"] + cl["checks"]:
         log(f"[reproduce] {c['id']}: {c['verdict']} — {c['measured']}")
     log(f"[reproduce] done in {wall:.1f} s wall; report: {out / 'report.md'}")
-    return {**cl, "table1": rows1, "table2": rows2, "figures": figs, "timings": timings, "wall": wall}
+    return {**cl, "table1": rows1, "table2": rows2, "figures": figs, "timings": timings, "wall": wall, "plan": plan,
+            "results": results}
 
 
 if __name__ == "__main__":

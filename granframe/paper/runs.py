@@ -26,7 +26,15 @@ from .scenarios import NAMES, load_scenario, override
 
 FIG6_TIMES = (0.0, 1.18, 2.56)  #: s, the times of the paper's Fig. 6
 SPEED_TIMES = (0.0, 0.06, 0.3, 1.18, 2.269)  #: s, P(v) evaluation times (Fig. 19 uses 0 and 2.269 s)
+#: name of the runs of the extra seeds (:attr:`Plan.rest_seeds`) that only measure a time to rest (claims C10a–c);
+#: tagged (scenario, N), they are read by those claims alone
+REST_RUNS = "rest_time"
 FIELD_CELLS = 10  #: cells per side of the coarse-grained velocity field (Fig. 6) and of the dispersion index
+
+
+def _disjoint(plan, attribute, value):
+    if set(value) & set(plan.seeds):
+        raise ValueError(f"rest_seeds {value} and seeds {plan.seeds} overlap: a seed would count twice")
 
 
 @attrs.frozen
@@ -34,6 +42,9 @@ class Plan:
     """What to run. Sizes in spheres, times in s."""
 
     seeds: tuple = (1, 2, 3, 4, 5)
+    #: more seeds for the times to rest (claims C10a–c): walls N = 500 and N = big, periodic N = big, thermalised
+    #: as the main runs, run to rest and sampled at two times only (:func:`rest_points`, :data:`REST_RUNS`)
+    rest_seeds: tuple = attrs.field(default=tuple(range(6, 21)), validator=_disjoint)
     sizes: tuple = (50, 100, 200, 500, 1000, 1600)
     periodic_sizes: tuple = (200, 500, 1000, 1600)
     big: int = 1600  #: N of Fig. 4 and of the periodic box (Figs 16–18)
@@ -47,8 +58,8 @@ class Plan:
 
 
 FULL = Plan()
-QUICK = Plan(seeds=(1, 2), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=1000, speed_factors=(0.5, 2.0),
-             big_speed_factors=(0.5,),
+QUICK = Plan(seeds=(1, 2), rest_seeds=(3,), sizes=(50, 200, 500), periodic_sizes=(200, 500), big=1000,
+             speed_factors=(0.5, 2.0), big_speed_factors=(0.5,),
              collisions_per_particle=200, t_sample=8.0, t_stop=100.0, measure_events=50_000)
 
 
@@ -136,8 +147,27 @@ def _run(task):
 # ----------------------------------------------------------------------------- the plan
 
 
+def seed_list(seeds) -> str:
+    """The seeds as text, runs of consecutive seeds as ranges: (1, 2, 3, 7) → "1–3, 7"."""
+    parts, seeds = [], sorted(seeds)
+    for k, s in enumerate(seeds):
+        if k and s == seeds[k - 1] + 1:
+            parts[-1][1] = s
+        else:
+            parts.append([s, s])
+    return ", ".join(f"{a}" if a == b else f"{a}, {b}" if b == a + 1 else f"{a}–{b}" for a, b in parts)
+
+
+def rest_points(plan: Plan) -> tuple:
+    """The (scenario, N) whose times to rest the claims C10a–c compare with the paper: the tags of the runs
+    :data:`REST_RUNS` of the extra seeds."""
+    points = (("walls_friction", 500), ("walls_friction", plan.big), ("periodic_friction", plan.big))
+    return tuple(dict.fromkeys(points))  # once each, also when big = 500
+
+
 def _tasks(plan: Plan):
-    """(name, tag, cfg, measure, times, snapshots) for every run of the reproduction."""
+    """(name, tag, cfg, measure, times, snapshots) for every run of the reproduction: the main runs of
+    ``plan.seeds``, then the runs of ``plan.rest_seeds`` that only measure a time to rest."""
     cpp = plan.collisions_per_particle
     base = {name: load_scenario(name) for name in NAMES}
     friction_times = np.unique(np.concatenate((sampling_times(plan.t_sample, n_log=150, n_lin=200),
@@ -168,6 +198,10 @@ def _tasks(plan: Plan):
                 cfg = with_overrides(override(base["walls_friction"], seed=seed, n=n, collisions_per_particle=cpp),
                                      {"particles.initial.max_speed": f * speed})
                 out.append(("speed_sweep", (n, f * speed), cfg, False, friction_times[:2], ()))
+    for seed in plan.rest_seeds:  # the configs of the main runs at these points, with another seed
+        for name, n in rest_points(plan):
+            cfg = override(base[name], seed=seed, n=n, collisions_per_particle=cpp)
+            out.append((REST_RUNS, (name, n), cfg, False, friction_times[:2], ()))
     return out
 
 
