@@ -133,3 +133,22 @@ def test_report_names_the_seeds_of_the_times_to_rest():
     text = _rest_seeds_text(runs.FULL)
     assert "over 20 seeds: seeds 1–5 and seeds 6–20" in text and "C10a–c" in text
     assert "over 3 seeds: seeds 1, 2 and seeds 3" in _rest_seeds_text(runs.QUICK)
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.05, 0.1, 0.2, 0.3, 0.4])
+def test_sooner_is_welchs_t_beyond_two(shift):
+    """"Comes to rest sooner" holds where Welch's t statistic of the two samples (scipy) exceeds 2, and
+    the text gives the difference and its standard error."""
+    from scipy import stats
+
+    rng = np.random.default_rng(7)
+    early = 3.0 + 0.2 * rng.standard_normal(20)
+    late = 3.0 + shift + 0.25 * rng.standard_normal(15)
+    t = stats.ttest_ind(late, early, equal_var=False).statistic
+    sooner, text = M._sooner(early, late)
+    assert sooner == (t > M.SOONER_STANDARD_ERRORS)
+    assert f"{late.mean() - early.mean():.2g} ± {(late.mean() - early.mean()) / t:.2g} s" in text
+
+
+def test_sooner_needs_two_seeds_on_each_side():
+    assert M._sooner([1.0], [2.0, 2.1]) == (False, "too few seeds to compare")

@@ -349,33 +349,54 @@ def _pooled_text(times) -> str:
     return f"{mean:.3g} ± {std:.2g} s over {len(times)} seeds"
 
 
+#: a time to rest is "sooner" than another when their seed means differ by more than this many standard
+#: errors of the difference (Welch: the seed variances over the seed counts, summed)
+SOONER_STANDARD_ERRORS = 2.0
+
+
+def _sooner(early, late) -> tuple[bool, str]:
+    """(True if the times ``early`` come to rest sooner than ``late`` beyond the seeds' scatter, a text):
+    mean(late) − mean(early) > :data:`SOONER_STANDARD_ERRORS` standard errors of that difference."""
+    a = np.asarray(early, dtype=float)
+    b = np.asarray(late, dtype=float)
+    if a.size < 2 or b.size < 2:
+        return False, "too few seeds to compare"
+    diff = float(b.mean() - a.mean())
+    se = float(np.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size))
+    return diff > SOONER_STANDARD_ERRORS * se, f"difference {diff:.2g} ± {se:.2g} s (one standard error)"
+
+
 def rest_time(n):
     """The measurement of the time to rest of N = ``n`` spheres with walls, over the main and the extra seeds
-    (qualitative: the larger system stops sooner, as in the paper, over the same seeds)."""
+    (qualitative: the larger system stops sooner, as in the paper, over the same seeds and beyond their
+    scatter: :func:`_sooner`)."""
 
     def measure(ctx, claim) -> Measured:
         times, rs = _rest_pooled(ctx, "walls_friction", n)
         mean, std = _seed_stats(times)
         sizes = sorted({500, ctx.plan.big})
         pooled = {k: _rest_pooled(ctx, "walls_friction", k) for k in sizes}
-        means = [np.mean(pooled[k][0]) for k in sizes]
+        sooner, diff = _sooner(pooled[sizes[-1]][0], pooled[sizes[0]][0])
         text = (f"N = {n}: {_pooled_text(times)}; "
                 + ", ".join(f"N = {k}: {_pooled_text(pooled[k][0])}" for k in sizes if k != n)
-                + _rest_text(ctx, n) + collapse_note(rs))
-        return Measured(mean, std, text, bool(means[-1] < means[0]))
+                + f" ({diff})" + _rest_text(ctx, n) + collapse_note(rs))
+        return Measured(mean, std, text, bool(sooner))
 
     measure.__name__ = f"rest_time_{n}"
     return measure
 
 
 def periodic_rest_time(ctx, claim) -> Measured:
+    """The time to rest of N = big spheres in the periodic box, over the main and the extra seeds (qualitative:
+    later than with walls beyond the seeds' scatter, :func:`_sooner`)."""
     big = ctx.plan.big
     times, rs = _rest_pooled(ctx, "periodic_friction", big)
     mean, std = _seed_stats(times)
     walls, walls_rs = _rest_pooled(ctx, "walls_friction", big)
-    text = (f"periodic N = {big}: {_pooled_text(times)}; with walls {_pooled_text(walls)}"
+    later, diff = _sooner(walls, times)
+    text = (f"periodic N = {big}: {_pooled_text(times)}; with walls {_pooled_text(walls)} ({diff})"
             + collapse_note(rs, "periodic") + collapse_note(walls_rs, "walls"))
-    return Measured(mean, std, text, bool(mean > np.mean(walls)))
+    return Measured(mean, std, text, bool(later))
 
 
 # ----------------------------------------------------------------------------- Fig. 6
