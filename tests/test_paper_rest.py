@@ -147,7 +147,8 @@ def test_sooner_is_welchs_t_beyond_two(shift):
     t = stats.ttest_ind(late, early, equal_var=False).statistic
     sooner, text = M._sooner(early, late)
     assert sooner == (t > M.SOONER_STANDARD_ERRORS)
-    assert f"{late.mean() - early.mean():.2g} ± {(late.mean() - early.mean()) / t:.2g} s" in text
+    diff = late.mean() - early.mean()
+    assert f"difference {diff:.2g} s, standard error {diff / t:.2g} s" in text
 
 
 def test_sooner_needs_two_seeds_on_each_side():

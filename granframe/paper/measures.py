@@ -363,7 +363,7 @@ def _sooner(early, late) -> tuple[bool, str]:
         return False, "too few seeds to compare"
     diff = float(b.mean() - a.mean())
     se = float(np.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size))
-    return diff > SOONER_STANDARD_ERRORS * se, f"difference {diff:.2g} ± {se:.2g} s (one standard error)"
+    return diff > SOONER_STANDARD_ERRORS * se, f"difference {diff:.2g} s, standard error {se:.2g} s"
 
 
 def rest_time(n):
