@@ -98,9 +98,30 @@ def test_a_kernel_that_allocates_is_refused():
             allocates(3)
 
 
-def test_cached_kernels_are_stamped_with_the_table_layout():
-    """A kernel's machine code bakes in the column constants it imported: its cache must know them."""
-    from granframe.core.kernel import LAYOUT_STAMP
+def test_cached_kernels_are_stamped_with_all_compiled_sources(tmp_path):
+    """A kernel's machine code bakes in the column constants it imported and the code of the kernels it calls
+    from other modules (a wall's time calls roots.first_contact): its cache stamp is the digest of every
+    compiled source, which changes with any of them."""
+    import shutil
+
+    from granframe.core import kernel as K
+    from granframe.physics.boundary import box_wall_time
     from granframe.physics.impulse import pair_impulse
 
-    assert pair_impulse._cache._cache_file._source_stamp[1] == LAYOUT_STAMP
+    for dispatcher in (pair_impulse, box_wall_time):
+        assert dispatcher._cache._cache_file._source_stamp[1] == K.SOURCES_STAMP == K.kernel_sources_digest()
+    copy = tmp_path / "granframe"
+    for pattern in K.KERNEL_SOURCES:
+        folder = copy / pattern.split("/")[0]
+        folder.mkdir(parents=True, exist_ok=True)
+        for path in K._PACKAGE.glob(pattern):
+            shutil.copy(path, folder / path.name)
+    base = K.kernel_sources_digest()
+    original, K._PACKAGE = K._PACKAGE, copy
+    try:
+        assert K.kernel_sources_digest() == base
+        roots = copy / "core" / "roots.py"
+        roots.write_text(roots.read_text() + "\n# a change that boundary.py's cache must see\n")
+        assert K.kernel_sources_digest() != base
+    finally:
+        K._PACKAGE = original

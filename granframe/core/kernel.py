@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from pathlib import Path
 
 import numba
 from numba.core.caching import CompileResultCacheImpl, FunctionCache
 from numba.core.cpu import CPUTargetOptions
-
-from . import layout
 
 #: numba versions (major, minor) on which NRT-free kernels were tested
 TESTED_NUMBA = ((0, 68),)
@@ -40,26 +39,42 @@ if NRT_FREE and _NUMBA not in TESTED_NUMBA:
                   stacklevel=2)
 
 
-#: the particle-table layout a kernel's machine code bakes in (its column constants): part of every
-#: kernel's cache stamp, so a cached kernel compiled against another layout is compiled anew
-LAYOUT_STAMP = hashlib.sha256(repr(sorted((k, v) for k, v in vars(layout).items() if k.isupper())).encode()).hexdigest()
+#: the package's compiled sources: the kernels and everything they can call
+KERNEL_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py")
+_PACKAGE = Path(__file__).resolve().parents[1]
 
 
-class _LayoutStampedImpl(CompileResultCacheImpl):
-    """numba's cache of one function, stamped with its source file *and* the table layout.
+def kernel_sources_digest() -> str:
+    """SHA-256 (hex) of every file of :data:`KERNEL_SOURCES`, in name order."""
+    h = hashlib.sha256()
+    for pattern in KERNEL_SOURCES:
+        for path in sorted(_PACKAGE.glob(pattern)):
+            h.update(path.read_bytes())
+    return h.hexdigest()
 
-    numba invalidates a cached function when its own source file changes, not when a constant it
-    imported from another module does; the layout's constants are such imports in every kernel.
+
+#: part of every kernel's cache stamp: the digest of granframe's compiled sources (the table layout's
+#: constants included), so that a cached kernel is compiled anew when any of them changes
+SOURCES_STAMP = kernel_sources_digest()
+
+
+class _SourcesStampedImpl(CompileResultCacheImpl):
+    """numba's cache of one function, stamped with its source file *and* granframe's compiled sources.
+
+    numba invalidates a cached function when its own source file changes, not when a function it
+    calls from another module does (its machine code holds the callee's code as it was compiled then)
+    or a constant it imported changes (the table layout's, in every kernel). A kernel stamped with the
+    digest of all of granframe's compiled sources is compiled anew after any change to them.
     """
 
     def __init__(self, py_func):
         super().__init__(py_func)
         source_stamp = self._locator.get_source_stamp
-        self._locator.get_source_stamp = lambda: (source_stamp(), LAYOUT_STAMP)
+        self._locator.get_source_stamp = lambda: (source_stamp(), SOURCES_STAMP)
 
 
-class _LayoutStampedCache(FunctionCache):
-    _impl_class = _LayoutStampedImpl
+class _SourcesStampedCache(FunctionCache):
+    _impl_class = _SourcesStampedImpl
 
 
 def kernel(func=None, *, inline: bool = False, **options):
@@ -78,7 +93,7 @@ def kernel(func=None, *, inline: bool = False, **options):
     def decorate(f):
         dispatcher = numba.njit(**options)(f)
         if options["cache"]:
-            dispatcher._cache = _LayoutStampedCache(dispatcher.py_func)
+            dispatcher._cache = _SourcesStampedCache(dispatcher.py_func)
         return dispatcher
 
     return decorate if func is None else decorate(func)

@@ -26,11 +26,10 @@ import numba
 from numba.core.registry import CPUDispatcher
 
 from .. import __version__
-from ..core.kernel import NRT_FREE, is_nrt_free
+from ..core.kernel import NRT_FREE, SOURCES_STAMP, is_nrt_free
 from ..physics.kernel_source import KernelSource, is_index
 
 _TEMPLATE = Path(__file__).with_name("loop.py")
-_PACKAGE = Path(__file__).resolve().parents[1]
 _START, _END = "# <kernels>\n", "# </kernels>\n"
 _DYNAMIC: dict[str, object] = {}
 _LOADED: dict[str, object] = {}
@@ -60,21 +59,6 @@ def _importable(func) -> tuple[str, str] | None:
     return py.__module__, name
 
 
-#: the sources a compiled loop can depend on (kernel modules outside these are hashed one by one)
-_ENGINE_SOURCES = ("core/*.py", "engine/*.py", "physics/*.py")
-
-
-def _package_digest() -> str:
-    h = hashlib.sha256()
-    for pattern in _ENGINE_SOURCES:
-        for path in sorted(_PACKAGE.glob(pattern)):
-            h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-_PACKAGE_DIGEST = None
-
-
 def loop_module(kernels: dict[str, object]):
     """Import (generating it if needed) the event loop compiled with ``kernels``.
 
@@ -82,13 +66,10 @@ def loop_module(kernels: dict[str, object]):
     ``substrate_begin``, ``substrate_end``, ``boundary_wall_time``, ``boundary_wall_normal``,
     ``boundary_image``) to numba dispatchers.
     """
-    global _PACKAGE_DIGEST
-    if _PACKAGE_DIGEST is None:
-        _PACKAGE_DIGEST = _package_digest()
     lines: list[str] = []
     defs: list[str] = []
     digest = hashlib.sha256()
-    digest.update(_PACKAGE_DIGEST.encode())
+    digest.update(SOURCES_STAMP.encode())
     digest.update(f"{__version__} {numba.__version__} {sys.version}".encode())
     cacheable = True
     for alias in sorted(kernels):
