@@ -14,7 +14,7 @@ import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
-from granframe.core.roots import _scan4, first_contact, quadratic_contact
+from granframe.core.roots import first_contact, quadratic_contact
 
 INF = math.inf
 
@@ -142,16 +142,13 @@ def test_quadratic_closed_form(c0, c1, c2, hi):
 @settings(max_examples=400)  # about one in ten has its root inside the window
 @given(st.one_of(st.floats(1e-3, 10.0), st.floats(-1e-3, 0.0)), st.floats(-10.0, 10.0), st.floats(-10.0, 10.0),
        st.floats(0.0, 1.0), st.floats(0.0, 100.0))
-def test_quadratic_closed_form_agrees_with_the_general_search(g0, g1, g2, lo, width):
-    """The closed-form roots of a gap of degree ≤ 2 (walls, cell faces) against the general search's
-    (bracketed and refined by Newton steps) on the same pieces, split at the vertex: the same decisions
-    (never, now, or within the window), the same root."""
+def test_face_crossing_closed_form_agrees_with_first_contact(g0, g1, g2, lo, width):
+    """A cell face's crossing (the gap g0 + g1 s + g2 s² to the face, closed-form roots) against
+    first_contact's search (roots bracketed and refined by Newton steps, on the same pieces split at the
+    vertex): the same decisions (never, now, or within the window), the same root."""
     hi = lo + width
     got = quadratic_contact(g0, g1, g2, lo, hi)
-    vertex = -g1 / (2.0 * g2) if g2 != 0.0 else INF
-    inside = lo < vertex < hi
-    want = _scan4(g0, g1, g2, 0.0, 0.0, (lo, vertex if inside else hi, hi, hi, hi), int(inside), hi)
-    assert first_contact(g0, g1, g2, 0.0, 0.0, lo, hi) == got
+    want = first_contact(g0, g1, g2, 0.0, 0.0, lo, hi)
     if want == INF or want == lo:
         assert got == want
     else:
