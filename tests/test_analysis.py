@@ -156,6 +156,21 @@ def test_fits_recover_the_parameters_of_synthetic_samples():
     assert fit.r2 > 0.98
 
 
+def test_maxwell_boltzmann_shape_test_pools_samples_of_different_temperatures():
+    """Rayleigh samples of three temperatures: pooled as they are they make a mixture that the plain test
+    rejects; in units of their own rms speeds they pool into one Rayleigh law. Speeds ∝ v e^(−v/θ) are rejected
+    either way; samples of fewer than 5 speeds are left out."""
+    rng = np.random.default_rng(11)
+    mb = [rng.rayleigh(s, 3000) for s in (0.1, 0.2, 0.4)]
+    assert an.maxwell_boltzmann_test(np.concatenate(mb))[1] < 1e-6
+    d, p, count = an.maxwell_boltzmann_shape_test(mb + [np.ones(4)])
+    assert p > 0.01 and count == 9000 and d < 0.02
+    expo = [rng.gamma(2.0, s, 3000) for s in (0.1, 0.2, 0.4)]
+    assert an.maxwell_boltzmann_shape_test(expo)[1] < 1e-6
+    with pytest.raises(ValueError, match="at least one sample"):
+        an.maxwell_boltzmann_shape_test([np.ones(3), np.zeros(10)])
+
+
 def test_power_law_fitted_to_the_tail():
     """Density ∝ v below 1 m/s and ∝ v^−3 above: the tail fit finds α = −3."""
     rng = np.random.default_rng(4)

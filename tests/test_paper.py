@@ -140,8 +140,8 @@ def test_quick_verdicts(quick):
 
 
 def test_extra_seeds_of_the_times_to_rest_change_nothing_else(quick, tmp_path):
-    """The runs of the extra seeds (runs.REST_RUNS) are read by C10a–c alone: without them every other claim,
-    listed item, table and figure comes out the same (K3 lists them in a clause of its own)."""
+    """The runs of the extra seeds (runs.REST_RUNS) are read by C8, C10a–c and C17 alone: without them every other
+    claim, listed item, table and figure comes out the same (K3 lists them in a clause of its own)."""
     from granframe.paper.figures import write_figures
     from granframe.paper.tables import write_tables
 
@@ -160,9 +160,9 @@ def test_extra_seeds_of_the_times_to_rest_change_nothing_else(quick, tmp_path):
     assert figs == summary["figures"]
     for name in [*(f"{name}.png" for name in figs), "table1.md", "table1.csv", "table2.md", "table2.csv"]:
         assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
-    c10 = {"C10a", "C10b", "C10c"}
-    assert repr([r for r in alone["claims"] if r["id"] not in c10]) == repr(
-        [r for r in summary["claims"] if r["id"] not in c10])
+    pooling = {"C8", "C10a", "C10b", "C10c", "C17"}
+    assert repr([r for r in alone["claims"] if r["id"] not in pooling]) == repr(
+        [r for r in summary["claims"] if r["id"] not in pooling])
     assert repr(alone["start"]) == repr(summary["start"])
     k3 = {r["id"]: r for r in summary["checks"]}["K3"]
     assert repr([r for r in alone["checks"] if r["id"] != "K3"]) == repr(
@@ -172,6 +172,11 @@ def test_extra_seeds_of_the_times_to_rest_change_nothing_else(quick, tmp_path):
     assert "N = 500: " in (c10a := {r["id"]: r for r in summary["claims"]}["C10a"]["measured"])
     assert f"s over {pooled} seeds;" in c10a
     assert f"means over {pooled} seeds" in (out / "report.md").read_text()
+    c8 = {r["id"]: r for r in summary["claims"]}["C8"]["measured"]
+    assert c8 != {r["id"]: r for r in alone["claims"]}["C8"]["measured"]
+    speed_runs = [r for r in results if (r["name"], r["tag"]) in {("walls_friction", 500), (runs.REST_RUNS,
+                                                                                           runs.MAIN_POINT)}]
+    assert f"; {sum(r['reason'] != 'collapse' for r in speed_runs)} runs (" in c8  # the extra seeds' speeds count
 
 
 def test_tolerances_and_verdicts():

@@ -1,6 +1,7 @@
 """granframe.paper: the extra seeds of the times to rest (claims C10a–c). They add runs of their own name at
 the three points of those claims only, thermalised as the main runs; the C10 measures pool them with the
-main runs' seeds, and nothing else reads them (the quick reproduction's isolation test is in test_paper.py)."""
+main runs' seeds, C8 and C17 those at walls N = 500, and nothing else reads them (the quick reproduction's
+isolation test is in test_paper.py)."""
 
 import attrs
 import numpy as np
@@ -31,9 +32,12 @@ def test_extra_seeds_add_only_rest_runs_at_the_three_points(plan):
     assert {(t[2]["seed"], t[1]) for t in extra} == {(s, p) for s in plan.rest_seeds for p in points}
     seed0 = plan.seeds[0]
     for name, tag, cfg, measure, times, snaps in extra:
-        assert not measure and snaps == () and len(times) == 2  # run to rest, nothing recorded
         # the config of the main run at that point, with another seed: same start, same calibration
         twin = next(t for t in main if t[0] == tag[0] and t[1] == tag[1] and t[2]["seed"] == seed0)
+        if tag == runs.MAIN_POINT:  # run to rest, sampled as the main run, the speeds of P(v) kept (C8, C17)
+            assert not measure and snaps == runs.SPEED_TIMES and np.array_equal(times, twin[4])
+        else:  # run to rest, nothing recorded
+            assert not measure and snaps == () and np.array_equal(times, np.asarray(twin[4])[:2])
         assert {**cfg, "seed": seed0} == twin[2]
         assert runs._initial_key(cfg) == runs._initial_key(twin[2])[:1] + (cfg["seed"],) + runs._initial_key(
             twin[2])[2:]
@@ -53,8 +57,9 @@ def _run(task, measure_events):
 
 
 def test_an_extra_seed_rests_when_the_main_run_of_that_seed_does():
-    """The run of an extra seed (two sampling times, no snapshots) comes to rest at exactly the time of the main
-    run with that seed (full sampling, N = 500 stepped event by event)."""
+    """The run of an extra seed (two sampling times; at walls N = 500 sampled as the main runs) comes to rest at
+    exactly the time of the main run with that seed (N = 500 stepped event by event), with the same speeds at
+    the times of P(v) and the same 6d/L."""
     plan = runs.Plan(seeds=(1,), rest_seeds=(2,), sizes=(50,), periodic_sizes=(50,), big=200, speed_factors=(),
                      big_speed_factors=(), collisions_per_particle=50, t_sample=8.0, measure_events=2000)
     main = runs._tasks(attrs.evolve(plan, seeds=(2,), rest_seeds=()))
@@ -64,6 +69,12 @@ def test_an_extra_seed_rests_when_the_main_run_of_that_seed_does():
             extra, ref = _run(task, plan.measure_events), _run(twin, plan.measure_events)
             assert extra["reason"] == ref["reason"] == "all_rest"
             assert extra["time"] == ref["time"], task[1]
+            for ts in task[5]:
+                assert np.array_equal(extra["snapshots"][ts]["velocities"], ref["snapshots"][ts]["velocities"])
+            if task[1] == runs.MAIN_POINT:
+                assert task[5] and np.array_equal(extra["series"]["d_all"], ref["series"]["d_all"])
+            else:
+                assert not task[5]
 
 
 # ----------------------------------------------------------------------------- the C10 measures on known times

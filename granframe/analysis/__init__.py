@@ -21,6 +21,7 @@ from .speeds import (
     FitResult,
     fit_speed_distribution,
     fluctuation_speeds,
+    maxwell_boltzmann_shape_test,
     maxwell_boltzmann_test,
     speed_histogram,
 )
@@ -41,6 +42,7 @@ __all__ = [
     "fluctuation_speeds",
     "granular_temperature",
     "local_area_fraction",
+    "maxwell_boltzmann_shape_test",
     "maxwell_boltzmann_test",
     "mean_cluster_size",
     "normalized",

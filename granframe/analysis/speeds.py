@@ -10,7 +10,8 @@ Models (v in m/s, P in s/m):
 Fits are weighted least squares on a normalised histogram with Poisson errors (scipy
 ``curve_fit``); quality is χ²/dof, its p-value, R² and the AIC. For the Maxwell–Boltzmann form a
 Kolmogorov–Smirnov test on the unbinned speeds is also available (σ² = ⟨v²⟩/2, the maximum-
-likelihood value; estimating σ from the same data makes the p-value conservative).
+likelihood value; estimating σ from the same data makes the p-value conservative), and one of the
+shape of several samples pooled, each in units of its own rms speed.
 """
 
 from __future__ import annotations
@@ -144,3 +145,23 @@ def maxwell_boltzmann_test(speeds) -> tuple[float, float]:
     sigma = math.sqrt(float(np.mean(s**2)) / 2.0)
     res = stats.kstest(s, "rayleigh", args=(0.0, sigma))
     return float(res.statistic), float(res.pvalue)
+
+
+def maxwell_boltzmann_shape_test(samples) -> tuple[float, float, int]:
+    """Kolmogorov–Smirnov test of the shape of several samples of speeds against the 2-D Maxwell–Boltzmann law.
+
+    Each sample (e.g. the run of one seed) is put in units of its own rms speed before they are pooled,
+    so that samples of different temperatures do not make a mixture that departs from the law when each
+    of them follows it; the pooled sample is then tested as :func:`maxwell_boltzmann_test` does.
+    Samples of fewer than 5 speeds, or all zero, are left out. Returns (KS statistic, p-value, count).
+    """
+    scaled = []
+    for sample in samples:
+        s = np.asarray(sample, dtype=float)
+        rms = math.sqrt(float(np.mean(s**2))) if s.size else 0.0
+        if s.size >= 5 and rms > 0:
+            scaled.append(s / rms)
+    if not scaled:
+        raise ValueError("need at least one sample of 5 or more speeds, not all zero")
+    pooled = np.concatenate(scaled)
+    return (*maxwell_boltzmann_test(pooled), int(pooled.size))

@@ -118,8 +118,9 @@ CLAIMS = (
     Claim("C7", "7", "Once the flow to the walls sets in, T_g near the walls (within 3 d) falls below T_g away from "
           "them.", M.temperature_near_walls, "⟨ln(T_near/T_away)⟩ < 0 after the flow onset (seed mean)"),
     Claim("C8", "19", "P(v) is Maxwell–Boltzmann for t ≤ 0.06 s, departs from it for t ≥ 0.07 s and ends "
-          "exponential or a power law.", M.speed_distribution, f"median KS p > 0.05 at {SPEED_TIMES[1]:g} s, pooled "
-          f"KS p < 0.01 at {SPEED_TIMES[2]:g} s, best AIC at {SPEED_TIMES[-1]:g} s exponential or power law"),
+          "exponential or a power law.", M.speed_distribution, f"over the N = 500 runs of every seed: KS p of the "
+          f"pooled shape > 0.05 at {SPEED_TIMES[1]:g} s and < 0.01 at {SPEED_TIMES[2]:g} s, best AIC at "
+          f"{SPEED_TIMES[-1]:g} s exponential or power law"),
     Claim("C9", "Appendix", "Particle–wall collisions dissipate more per collision than particle–particle ones.",
           M.wall_dissipates_more, "wall > pair for the slip fraction and for the total fraction"),
     Claim("C10a", "3", "N = 500 with walls comes to rest at t = {paper} {unit}.", M.rest_time(500),
@@ -139,7 +140,8 @@ CLAIMS = (
           "barely change.", M.walls_barely_matter, "max |ΔE/E0| ≤ 0.1 and max |Δn|/N ≤ 0.1 (periodic − walls)",
           needs=((1600,), (1600,))),
     Claim("C13", "4, S1", "Accumulation at the walls is seen for every system size (50–1600).",
-          M.accumulation_all_sizes, f"final 6d/L < {M.C13_LIMIT:g} for every N",
+          M.accumulation_all_sizes, f"final 6d/L more than {M.C13_STANDARD_ERRORS:g} standard errors below 1 "
+          "(a uniform spread) for every N",
           needs=((50, 100, 200, 500, 1000, 1600), ())),
     Claim("C14a", "6", f"The longest arrow of the coarse-grained velocity field at {FIG6_TIMES[1]:g} s is "
           "{paper} {unit}.", M.field_arrow(FIG6_TIMES[1]), "within a factor 2", 0.082, "m/s", ARROW),

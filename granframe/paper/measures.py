@@ -4,11 +4,14 @@ the numbers, and whether the claim's criterion holds).
 
 Every function takes a :class:`Context` (plan, run results and the rows of Tables I and II). Per-seed
 quantities are averaged over seeds (spread: standard deviation over seeds); the paper shows single
-runs. The times to rest (C10a–c) pool the main seeds and the plan's extra seeds (``rest_seeds``, runs
-:data:`~granframe.paper.runs.REST_RUNS`), which nothing else reads. Times in s, speeds in m/s, energies in J.
+runs. The times to rest (C10a–c), the speed distributions (C8) and the onset of the flow (C17) pool the main
+seeds and the plan's extra seeds (``rest_seeds``, runs :data:`~granframe.paper.runs.REST_RUNS`), which nothing
+else reads. Times in s, speeds in m/s, energies in J.
 """
 
 from __future__ import annotations
+
+import math
 
 import attrs
 import numpy as np
@@ -19,15 +22,16 @@ from ..config import load_config
 from ..initial import expected_field_max
 from .results import (collapse_note, completed, factor, first_cross, last, norm_energy, pooled_losses, rates,
                       rest_vs_speed, select, slip_window, speed_distributions, stats, window_end)
-from .runs import FIELD_CELLS, FIG6_TIMES, REST_RUNS, SPEED_TIMES, seed_list
+from .runs import FIELD_CELLS, FIG6_TIMES, REST_RUNS, MAIN_POINT, SPEED_TIMES, seed_list
 from .scenarios import load_scenario
 
 #: clusters: spheres whose centres are at most (1 + CLUSTER_DELTA) contact distances apart are bonded
 CLUSTER_DELTA = 0.1
 #: C1: the final 6 d_average/L with friction ends below this ("well below 1")
 C1_LIMIT = 0.8
-#: C13: the final 6 d_average/L of every size ends below this (accumulation at the walls)
-C13_LIMIT = 0.9
+#: C13: at every size the seed-mean final 6 d_average/L lies more than this many standard errors below 1, its value
+#: for spheres spread uniformly over the box (accumulation at the walls; :func:`accumulated`)
+C13_STANDARD_ERRORS = 2.0
 
 
 @attrs.frozen
@@ -62,6 +66,11 @@ def _main(ctx):
     return select(ctx.results, "walls_friction", 500)
 
 
+def _main_all_seeds(ctx):
+    """The main system's runs of the main seeds, then of the extra seeds (sampled alike; C8 and C17)."""
+    return _main(ctx) + select(ctx.results, REST_RUNS, MAIN_POINT)
+
+
 def _peak_times(rs, key):
     return [float(r["times"][int(np.nanargmax(r["series"][key]))]) for r in rs]
 
@@ -81,30 +90,47 @@ def wall_accumulation(ctx, claim) -> Measured:
     return Measured(None, 0.0, text, bool(d_final.mean() < C1_LIMIT and d_final.mean() < d_nofric.mean() and dev < 0.1))
 
 
+def accumulation_error(std: float, seeds: int, n: int) -> float:
+    """Standard error of a seed mean of the final 6 d_average/L of n spheres over ``seeds`` seeds whose standard
+    deviation (ddof 0) is ``std``; at least that of n points spread uniformly over a square box (the distance to
+    the nearest wall has variance L²/72 there, so one run's 6 d_average/L has standard error √(1/(2n)))."""
+    uniform = math.sqrt(0.5 / (n * seeds))
+    return max(std / math.sqrt(seeds - 1), uniform) if seeds > 1 else uniform
+
+
+def accumulated(mean: float, std: float, seeds: int, n: int) -> bool:
+    """True if the spheres accumulate at the walls: the seed-mean final 6 d_average/L (``mean``, spread ``std``
+    over ``seeds`` seeds of n spheres) lies more than C13_STANDARD_ERRORS standard errors below 1, its value for
+    a uniform spread (1 + 4a/L for centres kept one radius a from the walls, so 1 is the stricter reference)."""
+    return seeds > 0 and bool(mean < 1.0 - C13_STANDARD_ERRORS * accumulation_error(std, seeds, n))
+
+
 def accumulation_all_sizes(ctx, claim) -> Measured:
     sizes = sorted(set(ctx.plan.sizes) | {ctx.plan.big})
-    finals = {n: np.mean([last(r, "d_all") for r in completed(select(ctx.results, "walls_friction", n))])
+    finals = {n: np.array([last(r, "d_all") for r in completed(select(ctx.results, "walls_friction", n))])
               for n in sizes}
+    finals = {n: (float(v.mean()), float(v.std()), v.size) for n, v in finals.items()}
     peaks = {}
     for n in sizes:
         rs = select(ctx.results, "walls_friction", n)
         m = stats(rs, "n_slip", n)["mean"]
         peaks[n] = (float(rs[0]["times"][int(np.nanargmax(m))]), float(np.nanmax(m)))
-    text = ("final 6d/L: " + ", ".join(f"N = {n}: {finals[n]:.2f}" for n in sizes) + "; n_slip/N peak (time): "
-            + ", ".join(f"{peaks[n][1]:.2f} ({peaks[n][0]:.2g} s)" for n in sizes))
-    return Measured(None, 0.0, text, all(v < C13_LIMIT for v in finals.values()))
+    text = ("final 6d/L (seed mean ± standard error): "
+            + ", ".join(f"N = {n}: {m:.2f} ± {accumulation_error(sd, k, n):.2g}" for n, (m, sd, k) in finals.items())
+            + "; n_slip/N peak (time): " + ", ".join(f"{peaks[n][1]:.2f} ({peaks[n][0]:.2g} s)" for n in sizes))
+    return Measured(None, 0.0, text, all(accumulated(m, sd, k, n) for n, (m, sd, k) in finals.items()))
 
 
 def flow_onset(ctx, claim) -> Measured:
-    """First time the seed-mean 6 d_average/L falls 5 % below its start value."""
-    main = _main(ctx)
-    t = main[0]["times"]
-    d = stats(main, "d_all")["mean"]
-    onsets = [first_cross(t, r["series"]["d_all"], 0.95 * r["series"]["d_all"][0]) for r in completed(main)]
+    """First time 6 d_average/L falls 5 % below its start value, per seed over the main and the extra seeds."""
+    rs = _main_all_seeds(ctx)
+    t = rs[0]["times"]
+    d = stats(rs, "d_all")["mean"]
+    onsets = [first_cross(t, r["series"]["d_all"], 0.95 * r["series"]["d_all"][0]) for r in completed(rs)]
     mean, std = _seed_stats(onsets)
     t_on = first_cross(t, d, 0.95 * d[0])
-    text = (f"6d/L first 5 % below its start value at {mean:.3g} ± {std:.2g} s (per seed; seed mean curve: "
-            f"{t_on:.3g} s)")
+    text = (f"6d/L first 5 % below its start value at {mean:.3g} ± {std:.2g} s (per seed, {len(onsets)} seeds; "
+            f"seed mean curve: {t_on:.3g} s)")
     return Measured(mean, std, text, bool(np.isfinite(mean) and factor(mean, claim.paper) <= 3))
 
 
@@ -274,15 +300,17 @@ def temperature_near_walls(ctx, claim) -> Measured:
 def speed_distribution(ctx, claim) -> Measured:
     """P(v): Maxwell–Boltzmann at the paper's last MB time, departed from it at the next sampled time, and
     exponential or power law at the last one (SPEED_TIMES)."""
-    dist = speed_distributions(_main(ctx))
+    rs = _main_all_seeds(ctx)
+    dist = speed_distributions(rs)
     t_early, t_mid, t_late = SPEED_TIMES[1], SPEED_TIMES[2], SPEED_TIMES[-1]
     early, mid, late = dist.get(t_early), dist.get(t_mid), dist.get(t_late)
     best = min(late["fits"], key=lambda m: late["fits"][m].aic) if late else "—"
     best_mid = min(mid["fits"], key=lambda m: mid["fits"][m].aic) if mid else "—"
-    p_early = float(np.median(early["ks_p_seeds"])) if early and early["ks_p_seeds"] else float("nan")
-    p_mid = mid["ks_p"] if mid else float("nan")
-    text = (f"KS p(MB) at {t_early:g} s: median over seeds {p_early:.2g}; at {t_mid:g} s pooled {p_mid:.2g} "
-            f"(best AIC {best_mid}); at {t_late:g} s best AIC {best}")
+    p_early, p_mid = (d["ks_p"] if d else float("nan") for d in (early, mid))
+    counts = ", ".join(f"{d['count']} at {ts:g} s" for ts, d in ((t_early, early), (t_mid, mid), (t_late, late)) if d)
+    text = (f"KS p(MB) of the pooled shape (each run's speeds in units of its rms speed): {p_early:.2g} at "
+            f"{t_early:g} s, {p_mid:.2g} at {t_mid:g} s (best AIC {best_mid}); at {t_late:g} s best AIC {best}; "
+            f"{len(rs)} runs ({counts} speeds)")
     holds = p_early > 0.05 and p_mid < 0.01 and best in ("exponential", "power_law")
     return Measured(None, 0.0, text, bool(holds))
 

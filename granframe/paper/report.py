@@ -116,7 +116,7 @@ def _study_text(out) -> str:
 
 
 def _rest_seeds_text(plan) -> str:
-    """Which seeds the times to rest of claims C10a–c pool."""
+    """Which seeds the times to rest of claims C10a–c (and claims C8 and C17) pool."""
     if not plan.rest_seeds:
         return "The times to rest (claims C10a–c) are seed means over the same seeds."
     points = ", ".join(f"{'walls' if name == 'walls_friction' else 'periodic'} N = {n}"
@@ -124,8 +124,9 @@ def _rest_seeds_text(plan) -> str:
     return (f"The times to rest (claims C10a–c) are means over {len(plan.seeds) + len(plan.rest_seeds)} seeds: "
             f"seeds {seed_list(plan.seeds)} and seeds {seed_list(plan.rest_seeds)}, the latter run only at the points "
             f"of those claims ({points}; runs `{REST_RUNS}` in the table of runs), thermalised and calibrated as the "
-            "main runs, run to rest and sampled at two times only. No other claim, figure or table reads them; the "
-            "energy-ledger check K3 lists them apart.")
+            "main runs, run to rest and sampled at two times only, except at walls N = 500, where they are sampled "
+            "as the main runs and claims C8 (P(v)) and C17 (the onset of the flow) pool them too. No other claim, "
+            "figure or table reads them; the energy-ledger check K3 lists them apart.")
 
 
 def _claims_table(rows) -> str:

@@ -13,6 +13,7 @@ from ..analysis import (
     dissipation_rate,
     fit_speed_distribution,
     fluctuation_speeds,
+    maxwell_boltzmann_shape_test,
     maxwell_boltzmann_test,
     seed_statistics,
     speed_histogram,
@@ -119,7 +120,9 @@ def rates(rs, t_first=1e-3, per_decade=10):
 
 
 def speed_distributions(rs) -> dict:
-    """For each time of SPEED_TIMES: pooled fluctuation speeds of the moving spheres, histogram, fits, KS."""
+    """For each time of SPEED_TIMES: pooled fluctuation speeds of the moving spheres of runs ``rs``, their
+    histogram and fits; the KS p-value of each run's speeds, and of their shape pooled (each run in units of
+    its own rms speed, :func:`~granframe.analysis.maxwell_boltzmann_shape_test`), with the pooled count."""
     out = {}
     for ts in SPEED_TIMES:
         speeds, ks = [], []
@@ -137,7 +140,7 @@ def speed_distributions(rs) -> dict:
             continue
         fits = {m: fit_speed_distribution(v, m, bins=20, tail=m == "power_law") for m in MODELS}
         out[ts] = {"count": int(v.size), "hist": speed_histogram(v, bins=20), "fits": fits,
-                   "ks_p": maxwell_boltzmann_test(v)[1], "ks_p_seeds": ks}
+                   "ks_p": maxwell_boltzmann_shape_test(speeds)[1], "ks_p_seeds": ks, "runs": len(speeds)}
     return out
 
 

@@ -26,9 +26,12 @@ from .scenarios import NAMES, load_scenario, override
 
 FIG6_TIMES = (0.0, 1.18, 2.56)  #: s, the times of the paper's Fig. 6
 SPEED_TIMES = (0.0, 0.06, 0.3, 1.18, 2.269)  #: s, P(v) evaluation times (Fig. 19 uses 0 and 2.269 s)
-#: name of the runs of the extra seeds (:attr:`Plan.rest_seeds`) that only measure a time to rest (claims C10a–c);
-#: tagged (scenario, N), they are read by those claims alone
+#: name of the runs of the extra seeds (:attr:`Plan.rest_seeds`) that measure a time to rest (claims C10a–c) and, at
+#: :data:`MAIN_POINT`, what claims C8 and C17 pool; tagged (scenario, N), only those claims read them
 REST_RUNS = "rest_time"
+#: the paper's main system (walls, N = 500): its runs of the extra seeds are sampled as its main runs are, with
+#: their speeds kept at SPEED_TIMES, for the speed distributions (C8) and the onset of the flow (C17)
+MAIN_POINT = ("walls_friction", 500)
 FIELD_CELLS = 10  #: cells per side of the coarse-grained velocity field (Fig. 6) and of the dispersion index
 
 
@@ -43,7 +46,8 @@ class Plan:
 
     seeds: tuple = (1, 2, 3, 4, 5)
     #: more seeds for the times to rest (claims C10a–c): walls N = 500 and N = big, periodic N = big, thermalised
-    #: as the main runs, run to rest and sampled at two times only (:func:`rest_points`, :data:`REST_RUNS`)
+    #: as the main runs, run to rest and sampled at two times only (:func:`rest_points`, :data:`REST_RUNS`); at
+    #: MAIN_POINT sampled as the main runs, for claims C8 and C17 too
     rest_seeds: tuple = attrs.field(default=tuple(range(6, 21)), validator=_disjoint)
     sizes: tuple = (50, 100, 200, 500, 1000, 1600)
     periodic_sizes: tuple = (200, 500, 1000, 1600)
@@ -167,7 +171,8 @@ def rest_points(plan: Plan) -> tuple:
 
 def _tasks(plan: Plan):
     """(name, tag, cfg, measure, times, snapshots) for every run of the reproduction: the main runs of
-    ``plan.seeds``, then the runs of ``plan.rest_seeds`` that only measure a time to rest."""
+    ``plan.seeds``, then the runs of ``plan.rest_seeds`` that measure a time to rest (and, at
+    :data:`MAIN_POINT`, what C8 and C17 pool)."""
     cpp = plan.collisions_per_particle
     base = {name: load_scenario(name) for name in NAMES}
     friction_times = np.unique(np.concatenate((sampling_times(plan.t_sample, n_log=150, n_lin=200),
@@ -201,7 +206,10 @@ def _tasks(plan: Plan):
     for seed in plan.rest_seeds:  # the configs of the main runs at these points, with another seed
         for name, n in rest_points(plan):
             cfg = override(base[name], seed=seed, n=n, collisions_per_particle=cpp)
-            out.append((REST_RUNS, (name, n), cfg, False, friction_times[:2], ()))
+            if (name, n) == MAIN_POINT:
+                out.append((REST_RUNS, (name, n), cfg, False, friction_times, SPEED_TIMES))
+            else:
+                out.append((REST_RUNS, (name, n), cfg, False, friction_times[:2], ()))
     return out
 
 

@@ -126,7 +126,7 @@ def add_sustained(rows, counts, n) -> None:
 def accumulation(rows, rules) -> dict:
     """For each wall rule (the scenario's and its variants): final 6 d_average/L for every size and the
     verdicts of C1 (its part with friction: final 6d/L at N = 500 below M.C1_LIMIT; without friction no
-    sphere is pressed against a wall, so no wall rule acts) and of C13 (below M.C13_LIMIT for every N),
+    sphere is pressed against a wall, so no wall rule acts) and of C13 (accumulated at every N, M.accumulated),
     with the sustained contacts per run and the energy they remove."""
     from . import measures as M
 
@@ -135,7 +135,7 @@ def accumulation(rows, rules) -> dict:
         finals = {n: _stats(rows, v.axis, v.label, "final_d", n) for n in ACCUMULATION_SIZES}
         known = [s for s in finals.values() if s[2]]
         c1 = finals[500][2] > 0 and finals[500][0] < M.C1_LIMIT
-        c13 = len(known) == len(finals) and all(s[0] < M.C13_LIMIT for s in known)
+        c13 = len(known) == len(finals) and all(M.accumulated(*s, n) for n, s in finals.items())
         out[v.label] = {"axis": v.axis, "final_d": {str(n): s for n, s in finals.items()},
                         "t_rest": {str(n): _stats(rows, v.axis, v.label, "t_rest", n) for n in (500, 1600)},
                         "C1": C.REPRODUCED if c1 else C.NOT_REPRODUCED,
@@ -433,8 +433,8 @@ def _accumulation_text(summary) -> list[str]:
     acts = (f" The scenario's rule acts on {base['sustained_wall'][0]:.2g} wall contacts per N = 500 run (removing "
             f"{base['sustained_wall_energy'][0]:.2g} of E0), against {base['sustained_pair'][0]:.3g} doublets.")
     lines += ["", f"C1 here is its part with friction (final 6d/L < {M.C1_LIMIT:g} at N = 500; the frictionless runs "
-              "press no sphere against a wall, so no wall rule acts in them); C13: final 6d/L < "
-              f"{M.C13_LIMIT:g} for every N. "
+              "press no sphere against a wall, so no wall rule acts in them); C13: final 6d/L more than "
+              f"{M.C13_STANDARD_ERRORS:g} standard errors below 1 (a uniform spread) for every N. "
               + ("With every wall rule both hold: the accumulation at the walls does not depend on what a pressed "
                  "sphere does at the wall." if all(v == C.REPRODUCED for v in verdicts) else
                  "Not every wall rule keeps both: the accumulation at the walls depends on the sustained-contact "

@@ -1,0 +1,102 @@
+"""granframe.paper: the criteria of C8 (P(v)) and C13 (accumulation at the walls) on samples of known law.
+
+C13 is decided against spheres spread uniformly over the box, whose distance to the nearest wall has the
+closed-form mean L/6 and variance L²/72; C8 pools the speeds of every seed's N = 500 run, each in units of its
+own rms speed, so that runs of different temperatures do not make a departure from Maxwell–Boltzmann."""
+
+import numpy as np
+import pytest
+
+from granframe import analysis as an
+from granframe.paper import claims as C
+from granframe.paper import measures as M
+from granframe.paper import runs
+
+L = 0.25  # m, the paper's box
+
+
+def _final_d(rng, n, near_walls=0.0):
+    """6 d_average/L of n centres uniform over the box, a fraction ``near_walls`` of them moved to within 5 mm of
+    the nearest wall."""
+    p = rng.uniform(0.0, L, (n, 2))
+    k = int(near_walls * n)
+    side = rng.integers(0, 4, k)
+    depth = rng.uniform(0.0, 0.005, k)
+    p[:k, 0] = np.where(side == 0, depth, np.where(side == 1, L - depth, p[:k, 0]))
+    p[:k, 1] = np.where(side == 2, depth, np.where(side == 3, L - depth, p[:k, 1]))
+    return an.wall_distance_stats(p, (L, L), 0.005)[0]
+
+
+def test_standard_error_of_a_uniform_spread_is_the_closed_form():
+    rng = np.random.default_rng(5)
+    for n in (50, 500):
+        d = np.array([_final_d(rng, n) for _ in range(4000)])
+        assert d.mean() == pytest.approx(1.0, abs=4 * np.sqrt(0.5 / n / 4000))
+        assert d.std() == pytest.approx(M.accumulation_error(0.0, 1, n), rel=0.05)
+    assert M.accumulation_error(0.2, 5, 100) == pytest.approx(0.1)  # the seeds' own, above the uniform floor
+    assert M.accumulation_error(0.0, 5, 100) == pytest.approx(np.sqrt(0.5 / 500))
+
+
+@pytest.mark.parametrize("seeds", [2, 5])
+def test_accumulation_is_rarely_found_in_a_uniform_spread_and_always_at_the_walls(seeds):
+    rng = np.random.default_rng(seeds)
+    n = 200
+
+    def found(near):
+        d = np.array([_final_d(rng, n, near) for _ in range(seeds)])
+        return M.accumulated(d.mean(), d.std(), seeds, n)
+
+    assert np.mean([found(0.0) for _ in range(400)]) < 0.08  # a two-standard-error criterion, one-sided
+    assert all(found(0.3) for _ in range(100))  # 6d/L about 0.72
+
+
+def _snapshot(rng, speeds):
+    angle = rng.uniform(0.0, 2 * np.pi, speeds.size)
+    v = np.column_stack((speeds * np.cos(angle), speeds * np.sin(angle)))
+    return {"velocities": v, "mass": np.ones(speeds.size), "phase": np.ones(speeds.size, dtype=np.int8)}
+
+
+def _speed_runs(rng, mid_law):
+    """N = 500 runs of seeds 1–20 (6–20 as extra seeds), each of its own temperature: Maxwell–Boltzmann speeds at
+    0 and 0.06 s, ``mid_law`` at 0.3 s, speeds ∝ v e^(−v/θ) from 1.18 s on."""
+    out = []
+    for seed in range(1, 21):
+        s = 0.05 * (1 + seed / 10)
+        laws = {0.0: rng.rayleigh(s, 500), 0.06: rng.rayleigh(s, 500), 0.3: mid_law(s),
+                1.18: rng.gamma(2.0, s, 500), 2.269: rng.gamma(2.0, s / 2, 500)}
+        name, tag = ("walls_friction", 500) if seed <= 5 else (runs.REST_RUNS, runs.MAIN_POINT)
+        out.append({"name": name, "tag": tag, "seed": seed, "reason": "all_rest",
+                    "snapshots": {ts: _snapshot(rng, v) for ts, v in laws.items()}})
+    return out
+
+
+def test_speed_claim_on_runs_of_known_laws():
+    rng = np.random.default_rng(3)
+    claim = next(c for c in C.CLAIMS if c.id == "C8")
+    departs = _speed_runs(rng, lambda s: rng.gamma(2.0, s, 500))
+    m = claim.measure(M.Context(runs.FULL, departs, [], []), claim)
+    assert m.holds and "; 20 runs (10000 at 0.06 s, 10000 at 0.3 s, 10000 at 2.269 s speeds)" in m.text
+    assert "best AIC exponential" in m.text
+    still_mb = _speed_runs(rng, lambda s: rng.rayleigh(s, 500))
+    assert not claim.measure(M.Context(runs.FULL, still_mb, [], []), claim).holds
+    # the main seeds alone: a fifth of the speeds
+    assert "; 5 runs (2500 at 0.06 s" in claim.measure(M.Context(runs.FULL, departs[:5], [], []), claim).text
+
+
+def test_flow_onset_pools_the_extra_seeds_of_the_main_system():
+    """C17 per seed over the main and the extra seeds at walls N = 500; other runs are not read."""
+    t = np.linspace(0.0, 2.0, 201)
+
+    def run(name, tag, seed, onset):
+        d = np.where(t < onset, 1.0, 0.9)  # 6d/L drops 10 % at the onset
+        return {"name": name, "tag": tag, "seed": seed, "reason": "all_rest", "times": t, "series": {"d_all": d}}
+
+    results = [run("walls_friction", 500, s, 0.3) for s in range(1, 6)]
+    results += [run(runs.REST_RUNS, runs.MAIN_POINT, s, 0.5) for s in range(6, 21)]
+    results += [run(runs.REST_RUNS, ("walls_friction", 1600), s, 1.5) for s in range(6, 21)]
+    results += [run("walls_friction", 1600, s, 1.5) for s in range(1, 6)]
+    claim = next(c for c in C.CLAIMS if c.id == "C17")
+    m = claim.measure(M.Context(runs.FULL, results, [], []), claim)
+    onsets = np.array([0.3] * 5 + [0.5] * 15)
+    assert m.value == pytest.approx(onsets.mean(), abs=0.011) and m.spread == pytest.approx(onsets.std(), abs=0.011)
+    assert "20 seeds" in m.text
