@@ -164,3 +164,12 @@ def test_sooner_is_welchs_t_beyond_two(shift):
 
 def test_sooner_needs_two_seeds_on_each_side():
     assert M._sooner([1.0], [2.0, 2.1]) == (False, "too few seeds to compare")
+
+
+def test_runs_table_names_the_point_of_each_extra_run():
+    from granframe.paper.report import _tag_text
+
+    assert _tag_text(runs.REST_RUNS, ("periodic_friction", 1600)) == "1600 (periodic)"
+    assert _tag_text(runs.REST_RUNS, runs.MAIN_POINT) == "500 (walls)"
+    assert _tag_text("speed_sweep", (500, 0.495)) == "500 (max_speed 0.495 m/s)"
+    assert _tag_text("walls_friction", 200) == "200"

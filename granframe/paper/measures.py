@@ -400,10 +400,10 @@ def rest_time(n):
     scatter: :func:`_sooner`)."""
 
     def measure(ctx, claim) -> Measured:
-        times, rs = _rest_pooled(ctx, "walls_friction", n)
-        mean, std = _seed_stats(times)
         sizes = sorted({500, ctx.plan.big})
-        pooled = {k: _rest_pooled(ctx, "walls_friction", k) for k in sizes}
+        pooled = {k: _rest_pooled(ctx, "walls_friction", k) for k in {n, *sizes}}
+        times, rs = pooled[n]
+        mean, std = _seed_stats(times)
         sooner, diff = _sooner(pooled[sizes[-1]][0], pooled[sizes[0]][0])
         text = (f"N = {n}: {_pooled_text(times)}; "
                 + ", ".join(f"N = {k}: {_pooled_text(pooled[k][0])}" for k in sizes if k != n)

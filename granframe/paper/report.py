@@ -159,13 +159,22 @@ def _claims_summary(rows) -> str:
     return f"Of {len(rows)} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items() if v or k != NOT_DECIDED) + "."
 
 
+def _tag_text(name, tag) -> str:
+    """The runs table's N column: N, and what else tells the runs of a scenario apart (m/s for a start speed)."""
+    if name == REST_RUNS:  # (scenario, N)
+        return f"{tag[1]} ({'walls' if tag[0] == 'walls_friction' else 'periodic'})"
+    if name == "speed_sweep":  # (N, max_speed)
+        return f"{tag[0]} (max_speed {tag[1]:.3g} m/s)"
+    return str(tag)
+
+
 def _runs_table(results) -> str:
     """Every scenario and size: how its runs ended, time to rest, events, CPU time; then the collapse note."""
     lines = ["| scenario | N | seeds | ended | stop time (s) | events per run | CPU s per run |",
              "|---|---|---|---|---|---|---|"]
     groups = {}
     for r in results:
-        groups.setdefault((r["name"], str(r["tag"])), []).append(r)
+        groups.setdefault((r["name"], _tag_text(r["name"], r["tag"])), []).append(r)
     for (name, tag), rs in groups.items():
         ends = {}
         for r in rs:
