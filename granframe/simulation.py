@@ -93,7 +93,9 @@ class Simulation:
         together whose next bounce would come sooner is a sustained contact whatever the rule
         (:func:`granframe.engine.clusters.unresolved_pair_bounce`)
         (:class:`~granframe.core.errors.InelasticCollapseError`).
-    stop_ratio : ``run(until_rest=True)`` also stops once E/E0 < stop_ratio (the paper: 1e-10).
+    stop_ratio : ``run(until_rest=True)`` also stops once E/E0 < stop_ratio (the paper: 1e-10); 0: only
+        when every sphere rests (the energy left is known from the ledger only to round-off of E0, so
+        a test against 0 would stop by chance once that little is left).
     """
 
     def __init__(self, state: State, collision: CollisionRule, substrate: SubstrateModel, boundary: Boundary, *,
@@ -275,7 +277,7 @@ class Simulation:
             raise ValueError("until_rest = True can never stop: no strategy of this simulation removes energy "
                              "(elastic collisions, no substrate friction); give until= or max_events=")
         ratio = self.stop_ratio if stop_ratio is None else float(stop_ratio)
-        stop_energy = ratio * self.initial_energy if until_rest else -1.0
+        stop_energy = ratio * self.initial_energy if until_rest and ratio > 0 else -1.0  # -1: no energy stop
         budget = math.inf if max_events is None else int(max_events)
         self._fire_due()
         reason = S.NAMES[S.UNTIL]

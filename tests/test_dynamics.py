@@ -197,6 +197,24 @@ def test_stop_ratio_ends_the_run_early():
     assert np.any(sim.state.phase != L.REST)
 
 
+
+@pytest.mark.parametrize("ratio", [0.0, 1e-10])
+def test_stop_ratio_zero_asks_the_scheduler_for_rest_only(ratio):
+    """stop_ratio = 0 stops only when every sphere rests: the energy left is known from the ledger to
+    round-off of E0 only, so a stop at E ≤ 0 would come by chance (a Zeno sequence against a wall once
+    ended that way with 3.6e-17 E0 left). Any other ratio is passed on as ratio × E0 (J)."""
+    size = (0.06, 0.06)
+    sim = gf.Simulation(random_state(10, size, np.random.default_rng(3)), gf.ConstantRestitution(0.9, -0.85),
+                        SUBSTRATES["rolling_kinetic"], gf.Walls(size), stop_ratio=ratio)
+    seen, advance = [], sim.scheduler.advance
+    sim.scheduler.advance = lambda s, until, events, stop_energy, **kw: (seen.append(stop_energy),
+                                                                          advance(s, until, events, stop_energy,
+                                                                                  **kw))[1]
+    sim.run(until_rest=True, max_events=50)
+    sim.run(until=sim.time + 1e-3)
+    assert seen[0] == (ratio * sim.initial_energy if ratio else -1.0) and seen[-1] == -1.0
+
+
 # ----------------------------------------------------------------------------- determinism
 
 

@@ -1,5 +1,5 @@
 """Robust earliest-contact times (granframe.core.roots.first_contact) against independent roots, and
-the closed-form cell-face crossings (granframe.engine.cells) against first_contact.
+the closed form of a gap of degree ≤ 2 (walls, cell faces) against the general bracketed search.
 
 References: quartics built from chosen roots (the answer is known exactly), numpy.roots with a
 sign check, dense sampling of the gap, and the closed-form roots of quadratics. The criterion is
@@ -14,6 +14,7 @@ import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
+from granframe.core import roots
 from granframe.core.roots import first_contact, quadratic_contact
 
 INF = math.inf
@@ -142,13 +143,16 @@ def test_quadratic_closed_form(c0, c1, c2, hi):
 @settings(max_examples=400)  # about one in ten has its root inside the window
 @given(st.one_of(st.floats(1e-3, 10.0), st.floats(-1e-3, 0.0)), st.floats(-10.0, 10.0), st.floats(-10.0, 10.0),
        st.floats(0.0, 1.0), st.floats(0.0, 100.0))
-def test_face_crossing_closed_form_agrees_with_first_contact(g0, g1, g2, lo, width):
-    """A cell face's crossing (the gap g0 + g1 s + g2 s² to the face, closed-form roots) against
-    first_contact's search (roots bracketed and refined by Newton steps, on the same pieces split at the
-    vertex): the same decisions (never, now, or within the window), the same root."""
+def test_quadratic_closed_form_agrees_with_the_bracketed_search(g0, g1, g2, lo, width):
+    """A gap of degree ≤ 2 (a wall or a cell face; closed-form roots, as first_contact takes them) against
+    the general search's roots (bracketed and refined by Newton steps) on the same pieces, split at the
+    vertex: the same decisions (never, now, or within the window), the same root."""
     hi = lo + width
     got = quadratic_contact(g0, g1, g2, lo, hi)
-    want = first_contact(g0, g1, g2, 0.0, 0.0, lo, hi)
+    assert first_contact(g0, g1, g2, 0.0, 0.0, lo, hi) == got
+    sc = -g1 / (2.0 * g2) if g2 != 0.0 else INF
+    n, k = (1, sc) if lo < sc < hi else (0, INF)
+    want = roots._scan4(g0, g1, g2, 0.0, 0.0, (lo, k, hi, hi, hi), n, hi)
     if want == INF or want == lo:
         assert got == want
     else:

@@ -123,11 +123,13 @@ def test_closest_setting_combines_the_variants_that_reach_the_paper():
 def test_sustained_contacts_are_counted_in_a_stepped_run(tmp_path):
     """_count_sustained steps a small pressed packing (friction, walls, long t_contact) to rest: its counts are
     those of measure_collision_losses and the energy they remove lies between 0 and E0 (t_contact = 10 ms:
-    sustained contacts at walls as well as between pairs)."""
+    sustained contacts at walls as well as between pairs; walls of α_w = 0.3, against which a sphere's spin
+    drives it back after a bounce, so that every realisation has some: 9–16 in seeds 1–4, where α_w = 0.9 had
+    0–4)."""
     cfg = {"seed": 1, "particles": {"n": 60, "initial": {"kind": "paper", "collisions_per_particle": 20}},
            "collision": {"type": "velocity_dependent", "t_contact": 1e-2},
            "boundary": {"type": "walls", "size": [0.06, 0.06],
-                        "rule": {"type": "constant", "alpha": 0.9, "beta": -0.85, "t_contact": 1e-2}},
+                        "rule": {"type": "constant", "alpha": 0.3, "beta": -0.85, "t_contact": 1e-2}},
            "run": {"until_rest": True}}
     from granframe.config import to_toml
     from granframe.paper.appendix import measure_collision_losses

@@ -12,8 +12,8 @@ trajectories of spheres on a substrate.
 The interval is split at the critical points of g (roots of g′, found the same way one degree
 lower) into monotone pieces; within a piece a root is bracketed and refined by safeguarded
 Newton iteration. No step of this depends on the leading coefficient being large, so nearly equal
-accelerations (tiny quartic terms) are handled as well as exact ones. A gap of degree ≤ 2 has its
-one vertex in closed form; a cell face's crossing (:func:`quadratic_contact`) its roots too.
+accelerations (tiny quartic terms) are handled as well as exact ones. A gap of degree ≤ 2 (a wall or
+a cell face) has its vertex and its roots in closed form (:func:`quadratic_contact`).
 """
 
 import math
@@ -136,36 +136,22 @@ def first_contact(c0, c1, c2, c3, c4, lo, hi):
     """Earliest approach-contact of the gap g(s) = Σ c_k s^k in [lo, hi], or inf.
 
     See the module docstring for the criterion. ``lo`` may be 0 and ``hi`` may be inf (only for
-    polynomials of degree ≤ 2 that open upward or are linear). A gap of degree ≤ 2 is split at its
-    vertex (closed form) and its roots are bracketed and refined like any other's: walls keep that
-    search, because with the closed-form roots of :func:`quadratic_contact` a sphere's Zeno
-    sequence of bounces against a wall no longer came to rest (tests/test_dynamics.py) and a pressed
-    packing's sustained wall contacts went undetected (tests/test_study.py). Any other gap takes
-    :func:`general_contact`.
+    polynomials of degree ≤ 2 that open upward or are linear). A gap of degree ≤ 2 takes
+    :func:`quadratic_contact`, any other :func:`general_contact`.
     """
     if c4 == 0.0 and c3 == 0.0:
-        if not (hi >= lo):
-            return INF
-        n = 0
-        k = INF
-        if c2 != 0.0:
-            sc = -c1 / (2.0 * c2)
-            if lo < sc < hi:
-                n = 1
-                k = sc
-        return _scan4(c0, c1, c2, 0.0, 0.0, (lo, k, hi, hi, hi), n, hi)
+        return quadratic_contact(c0, c1, c2, lo, hi)
     return general_contact(c0, c1, c2, c3, c4, lo, hi)
 
 
 @kernel(inline=True)
 def quadratic_contact(g0, g1, g2, lo, hi):
-    """Earliest s in [lo, hi] at which g0 + g1 s + g2 s² reaches 0 while decreasing, or inf: a cell face's crossing.
+    """Earliest s in [lo, hi] at which g0 + g1 s + g2 s² reaches 0 while decreasing, or inf (a wall, a cell face).
 
-    The decisions of :func:`first_contact` for a gap of degree ≤ 2, piece by piece between the
+    The criterion of :func:`first_contact` for a gap of degree ≤ 2, piece by piece between the
     ends and the vertex: a decreasing piece with g ≤ 0 at its start is a contact at that start;
     one with g > 0 there and g ≤ 0 at its end (or unbounded) holds one root, taken in closed form
-    (the quadratic formula without cancellation) and kept inside the piece against round-off. A
-    crossing is bookkeeping and needs its root to round-off, not the iterated search.
+    (the quadratic formula without cancellation) and kept inside the piece against round-off.
     """
     if not (hi >= lo):
         return INF
