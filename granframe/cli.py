@@ -213,8 +213,14 @@ def reproduce(out: Path = typer.Option(..., "--out", "-o", help="Output folder f
                                          "choices instead (resumable; summary into OUT/study)."),
               runs: Path = typer.Option(Path(".granframe-study"), "--runs", help="Folder for the study's run "
                                         "files (H5MD, not needed afterwards; the disk need is checked first)."),
-              workers: int = typer.Option(2, "--workers", help="Dask worker processes of the study.")):
+              workers: int = typer.Option(2, "--workers", help="Dask worker processes of the study."),
+              seed_offset: int = typer.Option(0, "--seed-offset", help="Raise every seed by this (integer ≥ 0): "
+                                              "the same reproduction over another ensemble."),
+              compare_with: Path = typer.Option(None, "--compare-with", help="Another output folder of this "
+                                                "command: its verdicts beside these, in OUT/verdicts_compared.md.")):
     """Reproduce every figure and table of the paper (granframe.paper), or run its sensitivity study."""
+    if study and (seed_offset or compare_with is not None):
+        _fail("--seed-offset and --compare-with belong to the reproduction, not to --study")
     if study:
         try:
             from .paper.study import main as study_main
@@ -226,7 +232,7 @@ def reproduce(out: Path = typer.Option(..., "--out", "-o", help="Output folder f
         from .paper.reproduce import main
     except ImportError as exc:
         _fail(f"granframe.paper is not available ({exc})")
-    main(out=out, quick=quick)
+    main(out=out, quick=quick, seed_offset=seed_offset, compare_with=compare_with)
 
 
 @app.command()

@@ -127,10 +127,23 @@ def test_reproduce_missing_is_a_one_line_error(monkeypatch):
 def test_reproduce_calls_main_with_out_and_quick(monkeypatch, tmp_path):
     calls = []
     fake = type(sys)("granframe.paper.reproduce")
-    fake.main = lambda out, quick: calls.append((Path(out), quick))
+    fake.main = lambda out, quick, seed_offset, compare_with: calls.append((Path(out), quick, seed_offset,
+                                                                            compare_with))
     monkeypatch.setitem(sys.modules, "granframe.paper.reproduce", fake)
     assert runner.invoke(app, ["reproduce", "--out", str(tmp_path), "--quick"]).exit_code == 0
-    assert calls == [(tmp_path, True)]
+    assert runner.invoke(app, ["reproduce", "--out", str(tmp_path), "--seed-offset", "100", "--compare-with",
+                               "docs/reproduction"]).exit_code == 0
+    assert calls == [(tmp_path, True, 0, None), (tmp_path, False, 100, Path("docs/reproduction"))]
+    res = runner.invoke(app, ["reproduce", "--out", str(tmp_path), "--study", "--seed-offset", "3"])
+    assert res.exit_code == 1 and "belong to the reproduction, not to --study" in res.output and len(calls) == 2
+
+
+def test_reproduce_checks_the_seed_offset_and_the_folder_to_compare_before_running(tmp_path):
+    res = runner.invoke(app, ["reproduce", "--out", str(tmp_path / "a"), "--seed-offset", "-1"])
+    assert res.exit_code == 1 and "seed_offset = -1 is out of range: allowed integer ≥ 0" in res.output
+    res = runner.invoke(app, ["reproduce", "--out", str(tmp_path / "a"), "--compare-with", str(tmp_path)])
+    assert res.exit_code == 1 and "no claims.csv there" in res.output
+    assert not (tmp_path / "a").exists()  # nothing run, nothing written
 
 
 def test_progress_is_silent_off_terminal_and_shows_rate_on_one(small_run):

@@ -275,3 +275,13 @@ def test_report_names_its_sources(quick):
     commit, simulation, measurement = _report_provenance((out / "report.md").read_text())
     assert (simulation, measurement) == (digests()["simulation"], digests()["measurement"])
     assert commit == git_commit()
+
+
+def test_verdicts_of_a_real_reproduction_compared_with_themselves(quick):
+    from granframe.paper.compare import compare_verdicts
+
+    out, summary = quick
+    text = compare_verdicts(out, out)
+    n = len(summary["claims"])
+    assert f"{n} of {n} claims have the same verdict in both." in text and "**differs**" not in text
+    assert "(`granframe reproduce --quick` at `" in text and "seeds 1, 2)" in text

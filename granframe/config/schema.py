@@ -176,7 +176,8 @@ class RunControl:
                                    metadata=_doc("stop when every sphere rests or E/E0 < stop_ratio"))
     stop_ratio: float = attrs.field(default=SIMULATION_DEFAULTS["stop_ratio"],
                                     validator=in_range(0.0, 1.0, hi_open=True),
-                                    metadata=_doc("kinetic-energy ratio E/E0 that counts as rest", "1"))
+                                    metadata=_doc("kinetic-energy ratio E/E0 that counts as rest (0: only all at rest)",
+                                                  "1"))
     max_events: typing.Optional[int] = attrs.field(
         default=None, validator=_optional(_integer_at_least(1)),
         metadata=_doc("stop after this many events (all kinds, since t = 0)"))

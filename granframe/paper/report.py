@@ -214,7 +214,7 @@ def _timings_table(timings, wall) -> str:
     return "\n".join(lines)
 
 
-def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path) -> dict:
+def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path, seed_offset: int = 0) -> dict:
     """Every placeholder of the report template, from the scenario configs and the results."""
     cfg = load_config(load_scenario("walls_friction"))
     main = select(results, "walls_friction", 500)
@@ -226,12 +226,15 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
                               for p, tx in [extrapolated_time(select(results, name))])
     lx, ly = cfg.boundary.size
     return {
-        "command": "granframe reproduce" + (" --quick" if quick else ""),
+        "command": "granframe reproduce" + (" --quick" if quick else "")
+        + (f" --seed-offset {seed_offset}" if seed_offset else ""),
         "version": __version__, "commit": git_commit(), "wall": wall,
         **{f"{kind}_digest": value for kind, value in digests().items()},
         "cores": os.cpu_count(),
         "quick_note": (" **Quick mode**: fewer seeds, smaller systems, shorter thermalisation — not the reference "
-                       "numbers." if quick else ""),
+                       "numbers." if quick else "")
+        + (f" **Another ensemble**: every seed raised by {seed_offset}, to see which verdicts turn on the seeds "
+           "drawn." if seed_offset else ""),
         "seeds": ", ".join(map(str, plan.seeds)), "rest_seeds": _rest_seeds_text(plan), "collisions_per_particle": cpp,
         "start_energy": _start_text(cfg.particles.initial, results),
         "e0_mean": e0.mean(), "e0_std": e0.std(), "n_main": cfg.particles.n,
@@ -250,10 +253,11 @@ def values(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Pat
     }
 
 
-def write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path) -> None:
+def write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out: Path,
+                 seed_offset: int = 0) -> None:
     """Write report.md (the filled template), claims.csv and checks.csv into ``out``."""
     text = string.Formatter().vformat(_template(), (), values(plan, quick, results, rows1, rows2, figs, cl,
-                                                               timings, wall, out))
+                                                               timings, wall, out, seed_offset))
     (out / "report.md").write_text(text)
     with open(out / "claims.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=CLAIM_COLUMNS, extrasaction="ignore")

@@ -4,8 +4,9 @@
 (and system sizes), writes the figures (PNG), Tables I and II (Markdown and CSV), ``claims.csv`` (the
 verdicts), ``checks.csv`` and ``report.md`` into ``out``, and prints how long each part took.
 ``quick=True`` runs a reduced version (2 seeds and one more for the times to rest, smaller systems,
-shorter thermalisation) for CI. Also ``python -m granframe.paper.reproduce --out DIR [--quick]``. All
-quantities are SI (m, s, kg, J).
+shorter thermalisation) for CI; ``seed_offset=K`` the same over seeds raised by K, and ``compare_with``
+sets the verdicts beside those of another output folder (:mod:`granframe.paper.compare`). Also
+``python -m granframe.paper.reproduce --out DIR [--quick]``. All quantities are SI (m, s, kg, J).
 """
 
 from __future__ import annotations
@@ -19,17 +20,22 @@ from pathlib import Path
 import numpy as np
 
 from .claims import evaluate
+from .compare import _claims, compare_verdicts
 from .figures import write_figures
 from .report import write_report
-from .runs import FULL, QUICK, run_all
+from .runs import FULL, QUICK, run_all, shift_seeds
 from .tables import write_tables
 
 
-def main(out, quick: bool = False, processes: int | None = None, log=print) -> dict:
+def main(out, quick: bool = False, processes: int | None = None, log=print, seed_offset: int = 0,
+         compare_with=None) -> dict:
     """Run everything and write figures, tables, claims.csv and report.md into ``out``; returns a summary (with
-    the plan and the run results)."""
+    the plan and the run results). ``seed_offset`` raises every seed (another ensemble); ``compare_with`` — an
+    output folder whose verdicts are set beside these in ``out/verdicts_compared.md``."""
     w0 = time.perf_counter()
-    plan = QUICK if quick else FULL
+    plan = shift_seeds(QUICK if quick else FULL, seed_offset)
+    if compare_with is not None:
+        _claims(compare_with)  # a wrong folder is reported before the runs, not after them
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     processes = processes or max(1, min(2, os.cpu_count() or 1))
@@ -42,11 +48,16 @@ def main(out, quick: bool = False, processes: int | None = None, log=print) -> d
         figs = write_figures(plan, results, out, log)
         cl = evaluate(plan, results, rows1, rows2)
     wall = time.perf_counter() - w0
-    write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out)
+    write_report(plan, quick, results, rows1, rows2, figs, cl, timings, wall, out, seed_offset=seed_offset)
     for c in cl["claims"]:
         log(f"[reproduce] {c['id']}: {c['verdict']} — {c['measured']}")
     for c in cl["start"] + cl["checks"]:
         log(f"[reproduce] {c['id']}: {c['verdict']} — {c['measured']}")
+    if compare_with is not None:
+        text = compare_verdicts(out, compare_with)
+        (out / "verdicts_compared.md").write_text(text)
+        summary = next(line for line in text.splitlines() if "the same verdict" in line)
+        log(f"[reproduce] against {compare_with}: {summary} ({out / 'verdicts_compared.md'})")
     log(f"[reproduce] done in {wall:.1f} s wall; report: {out / 'report.md'}")
     return {**cl, "table1": rows1, "table2": rows2, "figures": figs, "timings": timings, "wall": wall, "plan": plan,
             "results": results}

@@ -67,6 +67,14 @@ QUICK = Plan(seeds=(1, 2), rest_seeds=(3,), sizes=(50, 200, 500), periodic_sizes
              collisions_per_particle=200, t_sample=8.0, t_stop=100.0, measure_events=50_000)
 
 
+def shift_seeds(plan: Plan, offset: int) -> Plan:
+    """The same plan over another ensemble: every seed, main and extra, raised by ``offset`` (≥ 0)."""
+    if isinstance(offset, bool) or not (isinstance(offset, (int, np.integer)) and offset >= 0):
+        raise ValueError(f"seed_offset = {offset!r} is out of range: allowed integer ≥ 0")
+    return attrs.evolve(plan, seeds=tuple(s + int(offset) for s in plan.seeds),
+                        rest_seeds=tuple(s + int(offset) for s in plan.rest_seeds))
+
+
 def _initial_key(data) -> tuple:
     """Everything the thermalised start depends on (its calibration is applied afterwards)."""
     cfg = load_config(data)
