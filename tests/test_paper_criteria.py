@@ -4,6 +4,8 @@ C13 is decided against spheres spread uniformly over the box, whose distance to 
 closed-form mean L/6 and variance L²/72; C8 pools the speeds of every seed's N = 500 run, each in units of its
 own rms speed, so that runs of different temperatures do not make a departure from Maxwell–Boltzmann."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -56,13 +58,16 @@ def _snapshot(rng, speeds):
     return {"velocities": v, "mass": np.ones(speeds.size), "phase": np.ones(speeds.size, dtype=np.int8)}
 
 
-def _speed_runs(rng, mid_law):
+def _speed_runs(rng, mid_law, early_exponential=0.0):
     """N = 500 runs of seeds 1–20 (6–20 as extra seeds), each of its own temperature: Maxwell–Boltzmann speeds at
-    0 and 0.06 s, ``mid_law`` at 0.3 s, speeds ∝ v e^(−v/θ) from 1.18 s on."""
+    0 s, and at 0.06 s but for a fraction ``early_exponential`` of them ∝ v e^(−v/θ), ``mid_law`` at 0.3 s,
+    speeds ∝ v e^(−v/θ) from 1.18 s on."""
     out = []
     for seed in range(1, 21):
         s = 0.05 * (1 + seed / 10)
-        laws = {0.0: rng.rayleigh(s, 500), 0.06: rng.rayleigh(s, 500), 0.3: mid_law(s),
+        k = int(early_exponential * 500)
+        early = np.concatenate((rng.rayleigh(s, 500 - k), rng.gamma(2.0, s, k)))
+        laws = {0.0: rng.rayleigh(s, 500), 0.06: early, 0.3: mid_law(s),
                 1.18: rng.gamma(2.0, s, 500), 2.269: rng.gamma(2.0, s / 2, 500)}
         name, tag = ("walls_friction", 500) if seed <= 5 else (runs.REST_RUNS, runs.MAIN_POINT)
         out.append({"name": name, "tag": tag, "seed": seed, "reason": "all_rest",
@@ -81,6 +86,13 @@ def test_speed_claim_on_runs_of_known_laws():
     assert not claim.measure(M.Context(runs.FULL, still_mb, [], []), claim).holds
     # the main seeds alone: a fifth of the speeds
     assert "; 5 runs (2500 at 0.06 s" in claim.measure(M.Context(runs.FULL, departs[:5], [], []), claim).text
+    # at 0.06 s as one run of 500 shows it: 5 % of the speeds off the law is seen only when 20 runs are pooled
+    # (median of the runs' p about 0.35, pooled p about 1e-5), 15 % in one run too (median p about 0.01)
+    slight = claim.measure(M.Context(runs.FULL, _speed_runs(rng, lambda s: rng.gamma(2.0, s, 500), 0.05), [], []),
+                           claim)
+    assert slight.holds and re.search(r"pooled shape [0-9.]+e-0[5-9]\)", slight.text)
+    clear = _speed_runs(rng, lambda s: rng.gamma(2.0, s, 500), 0.15)
+    assert not claim.measure(M.Context(runs.FULL, clear, [], []), claim).holds
 
 
 def test_flow_onset_pools_the_extra_seeds_of_the_main_system():

@@ -306,11 +306,15 @@ def speed_distribution(ctx, claim) -> Measured:
     early, mid, late = dist.get(t_early), dist.get(t_mid), dist.get(t_late)
     best = min(late["fits"], key=lambda m: late["fits"][m].aic) if late else "—"
     best_mid = min(mid["fits"], key=lambda m: mid["fits"][m].aic) if mid else "—"
-    p_early, p_mid = (d["ks_p"] if d else float("nan") for d in (early, mid))
+    # Maxwell–Boltzmann at t_early as one run of the paper's N shows it (the median of the runs' own KS p: a
+    # difference test on the pooled speeds would call a true Maxwell–Boltzmann law departed in 5 % of the
+    # ensembles, and a tiny departure in most); departed at t_mid in the pooled shape of all runs
+    p_early = float(np.median(early["ks_p_seeds"])) if early and early["ks_p_seeds"] else float("nan")
+    pooled_early, p_mid = (d["ks_p"] if d else float("nan") for d in (early, mid))
     counts = ", ".join(f"{d['count']} at {ts:g} s" for ts, d in ((t_early, early), (t_mid, mid), (t_late, late)) if d)
-    text = (f"KS p(MB) of the pooled shape (each run's speeds in units of its rms speed): {p_early:.2g} at "
-            f"{t_early:g} s, {p_mid:.2g} at {t_mid:g} s (best AIC {best_mid}); at {t_late:g} s best AIC {best}; "
-            f"{len(rs)} runs ({counts} speeds)")
+    text = (f"KS p(MB) at {t_early:g} s: median over the runs {p_early:.2g} (pooled shape {pooled_early:.2g}); at "
+            f"{t_mid:g} s of the pooled shape (each run's speeds in units of its rms speed) {p_mid:.2g} (best AIC "
+            f"{best_mid}); at {t_late:g} s best AIC {best}; {len(rs)} runs ({counts} speeds)")
     holds = p_early > 0.05 and p_mid < 0.01 and best in ("exponential", "power_law")
     return Measured(None, 0.0, text, bool(holds))
 
