@@ -12,7 +12,8 @@ import re
 from pathlib import Path
 
 
-def _claims(folder: Path) -> dict:
+def read_claims(folder: Path) -> dict:
+    """{claim id: row} of the claims.csv in output folder ``folder``; a clear error if there is none."""
     path = Path(folder) / "claims.csv"
     if not path.is_file():
         raise FileNotFoundError(f"compare_with = {str(folder)!r}: no claims.csv there (the output folder of "
@@ -41,7 +42,7 @@ def _value(row) -> str:
 
 def compare_verdicts(out, other) -> str:
     """Markdown: the claims of output folders ``out`` and ``other`` side by side, with the verdicts that differ."""
-    here, there = _claims(out), _claims(other)
+    here, there = read_claims(out), read_claims(other)
     ids = [i for i in here if i in there]
     same = [i for i in ids if here[i]["verdict"] == there[i]["verdict"]]
     lines = ["# Verdicts over two ensembles of seeds", "",

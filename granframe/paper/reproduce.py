@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .claims import evaluate
-from .compare import _claims, compare_verdicts
+from .compare import compare_verdicts, read_claims
 from .figures import write_figures
 from .report import write_report
 from .runs import FULL, QUICK, run_all, shift_seeds
@@ -35,7 +35,7 @@ def main(out, quick: bool = False, processes: int | None = None, log=print, seed
     w0 = time.perf_counter()
     plan = shift_seeds(QUICK if quick else FULL, seed_offset)
     if compare_with is not None:
-        _claims(compare_with)  # a wrong folder is reported before the runs, not after them
+        read_claims(compare_with)  # a wrong folder is reported before the runs, not after them
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     processes = processes or max(1, min(2, os.cpu_count() or 1))
