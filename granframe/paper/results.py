@@ -140,7 +140,7 @@ def speed_distributions(rs) -> dict:
             continue
         fits = {m: fit_speed_distribution(v, m, bins=20, tail=m == "power_law") for m in MODELS}
         out[ts] = {"count": int(v.size), "hist": speed_histogram(v, bins=20), "fits": fits,
-                   "ks_p": maxwell_boltzmann_shape_test(speeds)[1], "ks_p_seeds": ks, "runs": len(speeds)}
+                   "ks_p": maxwell_boltzmann_shape_test(speeds)[1], "ks_p_seeds": ks}
     return out
 
 
