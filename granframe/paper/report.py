@@ -115,12 +115,16 @@ def _study_text(out) -> str:
     return section(summary)
 
 
+def _box_text(scenario) -> str:
+    """'walls' or 'periodic': the box of a point (scenario, N) of the extra seeds' runs."""
+    return "walls" if scenario == "walls_friction" else "periodic"
+
+
 def _rest_seeds_text(plan) -> str:
     """Which seeds the times to rest of claims C10a–c (and claims C8 and C17) pool."""
     if not plan.rest_seeds:
         return "The times to rest (claims C10a–c) are seed means over the same seeds."
-    points = ", ".join(f"{'walls' if name == 'walls_friction' else 'periodic'} N = {n}"
-                       for name, n in rest_points(plan))
+    points = ", ".join(f"{_box_text(name)} N = {n}" for name, n in rest_points(plan))
     return (f"The times to rest (claims C10a–c) are means over {len(plan.seeds) + len(plan.rest_seeds)} seeds: "
             f"seeds {seed_list(plan.seeds)} and seeds {seed_list(plan.rest_seeds)}, the latter run only at the points "
             f"of those claims ({points}; runs `{REST_RUNS}` in the table of runs), thermalised and calibrated as the "
@@ -162,7 +166,7 @@ def _claims_summary(rows) -> str:
 def _tag_text(name, tag) -> str:
     """The runs table's N column: N, and what else tells the runs of a scenario apart (m/s for a start speed)."""
     if name == REST_RUNS:  # (scenario, N)
-        return f"{tag[1]} ({'walls' if tag[0] == 'walls_friction' else 'periodic'})"
+        return f"{tag[1]} ({_box_text(tag[0])})"
     if name == "speed_sweep":  # (N, max_speed)
         return f"{tag[0]} (max_speed {tag[1]:.3g} m/s)"
     return str(tag)
