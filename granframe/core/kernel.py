@@ -25,6 +25,7 @@ from pathlib import Path
 import numba
 from numba.core.caching import CompileResultCacheImpl, FunctionCache
 from numba.core.cpu import CPUTargetOptions
+from numba.core.registry import CPUDispatcher
 
 #: numba versions (major, minor) on which NRT-free kernels were tested
 TESTED_NUMBA = ((0, 68),)
@@ -77,21 +78,93 @@ class _SourcesStampedCache(FunctionCache):
     _impl_class = _SourcesStampedImpl
 
 
+class _PythonEntryImpl(_SourcesStampedImpl):
+    """The cache files of a kernel's Python entry (:class:`Kernel`): named apart from the kernel's own."""
+
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        self._filename_base += "-python"
+
+
+class _PythonEntryCache(FunctionCache):
+    _impl_class = _PythonEntryImpl
+
+
+class Kernel(CPUDispatcher):
+    """A compiled kernel: compiled code calls it directly; a call from Python goes to its Python entry.
+
+    numba gives every compiled function a wrapper that converts Python objects to machine types, and
+    a C-callable one. Compiled callers need neither, and generating them was about a fifth of a cold
+    compile of the loop (``benchmarks/compile_profile.py``). A kernel is therefore compiled without
+    them; a call from Python (the scheduler starting ``run``, a test, a user's check of a plug-in)
+    uses :attr:`python_entry`, the same function compiled with the Python wrapper on its first call
+    and cached apart. ``inspect_llvm``, ``inspect_asm`` and ``inspect_types`` show the Python entry's
+    code, and ``stats`` its cache hits and misses, where the kernel itself was never compiled (a
+    function only Python calls, such as ``run``).
+    """
+
+    #: whether the Python entry is cached on disk (as the kernel is); False for a kernel rebuilt by unpickling
+    _entry_cached = False
+
+    def __call__(self, *args, **kwargs):
+        return self.python_entry(*args, **kwargs)
+
+    @property
+    def python_entry(self):
+        """The kernel compiled with numba's Python wrapper (built on first use)."""
+        entry = self.__dict__.get("_python_entry")
+        if entry is None:
+            options = {k: v for k, v in self.targetoptions.items() if k not in ("no_cpython_wrapper", "nopython")}
+            entry = numba.njit(**options)(self.py_func)
+            if self._entry_cached:
+                entry._cache = _PythonEntryCache(self.py_func)
+            self._python_entry = entry
+        return entry
+
+    def _shown(self):
+        """The Python entry where only it was compiled (its code and cache figures are shown), else None."""
+        entry = self.__dict__.get("_python_entry")
+        return entry if entry is not None and not self.overloads else None
+
+    @property
+    def stats(self):
+        shown = self._shown()
+        return super().stats if shown is None else shown.stats
+
+    def inspect_llvm(self, signature=None):
+        shown = self._shown()
+        return super().inspect_llvm(signature) if shown is None else shown.inspect_llvm(signature)
+
+    def inspect_asm(self, signature=None):
+        shown = self._shown()
+        return super().inspect_asm(signature) if shown is None else shown.inspect_asm(signature)
+
+    def inspect_types(self, *args, **kwargs):
+        shown = self._shown()
+        return super().inspect_types(*args, **kwargs) if shown is None else shown.inspect_types(*args, **kwargs)
+
+
 def kernel(func=None, *, inline: bool = False, **options):
     """``numba.njit(cache=True, ...)`` without reference counting; use it as ``@kernel`` or ``@kernel(...)``.
 
-    ``inline=True`` asks LLVM to inline the function into every caller (numba's ``forceinline``):
-    for the small helpers of the event loop, compiled and cached once and still free to call.
-    Other ``options`` are passed to ``numba.njit`` (e.g. ``cache=False``).
+    Returns a :class:`Kernel`: compiled without numba's Python and C wrappers for compiled callers,
+    with a Python entry for calls from Python. ``inline=True`` asks LLVM to inline the function into
+    every caller (numba's ``forceinline``): for the small helpers of the event loop, compiled and
+    cached once and still free to call. Other ``options`` are passed to ``numba.njit`` (e.g.
+    ``cache=False``).
     """
     options.setdefault("cache", True)
     if inline:
         options["forceinline"] = True
     if NRT_FREE:
         options["_nrt"] = False
+    options["no_cpython_wrapper"] = True
+    options["no_cfunc_wrapper"] = True
 
     def decorate(f):
         dispatcher = numba.njit(**options)(f)
+        dispatcher.__class__ = Kernel
+        dispatcher._entry_cached = options["cache"]
         if options["cache"]:
             dispatcher._cache = _SourcesStampedCache(dispatcher.py_func)
         return dispatcher
