@@ -14,6 +14,9 @@ it was tested with (``TESTED_NUMBA``) and wherever the option exists; where it d
 are compiled as ordinary ``numba.njit`` functions (the same results, a loop about 3× slower) and
 :data:`NRT_FREE` is False. ``tests/test_nrt_free.py`` fails if a compiled loop calls the runtime's
 reference counting, so a numba upgrade or a new kernel cannot bring it back unnoticed.
+
+A kernel is also compiled without numba's Python and C wrappers, which only calls from Python
+need; such calls go to the kernel's Python entry (:class:`Kernel`).
 """
 
 from __future__ import annotations
