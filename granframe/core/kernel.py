@@ -125,26 +125,22 @@ class Kernel(CPUDispatcher):
         return entry
 
     def _shown(self):
-        """The Python entry where only it was compiled (its code and cache figures are shown), else None."""
+        """The Python entry where only it was compiled (its code and cache figures are shown), else the kernel."""
         entry = self.__dict__.get("_python_entry")
-        return entry if entry is not None and not self.overloads else None
+        return entry if entry is not None and not self.overloads else super()
 
     @property
     def stats(self):
-        shown = self._shown()
-        return super().stats if shown is None else shown.stats
+        return self._shown().stats
 
     def inspect_llvm(self, signature=None):
-        shown = self._shown()
-        return super().inspect_llvm(signature) if shown is None else shown.inspect_llvm(signature)
+        return self._shown().inspect_llvm(signature)
 
     def inspect_asm(self, signature=None):
-        shown = self._shown()
-        return super().inspect_asm(signature) if shown is None else shown.inspect_asm(signature)
+        return self._shown().inspect_asm(signature)
 
     def inspect_types(self, *args, **kwargs):
-        shown = self._shown()
-        return super().inspect_types(*args, **kwargs) if shown is None else shown.inspect_types(*args, **kwargs)
+        return self._shown().inspect_types(*args, **kwargs)
 
 
 def kernel(func=None, *, inline: bool = False, **options):
