@@ -135,3 +135,40 @@ def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
     assert res.returncode == 1
     err = res.stderr.decode().strip()
     assert err.startswith("granframe: error: no checkpoint") and "\n" not in err
+
+
+def _elastic(n=64):
+    import granframe as gf
+
+    side = 20 * 2 * 0.5e-3
+    return gf.Simulation(gf.lattice_state(n, size=(side, side), radius=0.5e-3, rms_speed=1.0, seed=3),
+                         gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)))
+
+
+def test_checkpoint_with_int64_tables_continues_bit_for_bit():
+    """A checkpoint written when the engine's integer tables were int64 loads as int32 and continues exactly."""
+    from granframe.engine.compiled import INDEX, INDEX_ARRAYS
+
+    sim = _elastic()
+    sim.run(max_events=500)
+    saved = sim.checkpoint_state()
+    old = {**saved, "engine": {name: (a.astype(np.int64) if name in INDEX_ARRAYS else a)
+                               for name, a in saved["engine"].items()}}
+    resumed = _elastic()
+    resumed.restore(old)
+    assert all(resumed.scheduler.arrays()[name].dtype == INDEX for name in INDEX_ARRAYS)
+    sim.run(max_events=2000)
+    resumed.run(max_events=2000)
+    for name, arr in sim.scheduler.arrays().items():
+        np.testing.assert_array_equal(resumed.scheduler.arrays()[name], arr, err_msg=name)
+
+
+def test_checkpoint_with_counter_beyond_int32_is_a_clear_error():
+    from granframe.engine import tables as T
+
+    sim = _elastic()
+    saved = sim.checkpoint_state()
+    tags = saved["engine"]["tags"].astype(np.int64)
+    tags[0, T.COUNT] = 2**40
+    with pytest.raises(ValueError, match="'tags' holds values outside the int32 range"):
+        _elastic().restore({**saved, "engine": {**saved["engine"], "tags": tags}})

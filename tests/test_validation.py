@@ -133,3 +133,14 @@ def test_bad_run_counts_and_times():
         sim().run(max_events=-1)
     with pytest.raises(ValueError, match=r"time = nan is out of range"):
         sim(time=math.nan)
+
+
+def test_more_spheres_than_the_compiled_tables_index_is_refused(monkeypatch):
+    """Rows and partners are int32 in the compiled scheduler: a larger system is refused by name, not wrapped."""
+    from granframe.engine import compiled
+
+    monkeypatch.setattr(compiled, "MAX_SPHERES", 10)
+    with pytest.raises(ValueError, match=r"particles: n = 16 is out of range .* allowed n ≤ 10"):
+        sim = gf.Simulation(gf.lattice_state(16, seed=1), gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(),
+                            gf.Walls((0.25, 0.25)))
+        sim.run(max_events=1)

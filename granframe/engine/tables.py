@@ -3,14 +3,15 @@
 Per-sphere arrays (one row per sphere, permuted together when rows are re-sorted):
 
 * ``P`` — the particle table (float64, :mod:`granframe.core.layout`);
-* ``tags`` — int64 columns below: motion phase, ledger channel of the current segment, trajectory
-  counter (raised whenever the sphere's motion changes, so predictions made against an older
-  trajectory can be recognised as stale), rapid-collision count, cell, and the scratch space of a
-  contact cluster (:mod:`granframe.engine.loop`): 1 while the sphere is a member, and in row q the
-  cluster's q-th sphere (both meaningless, and the mark 0, between events);
+* ``tags`` — int32 columns below (``granframe.engine.compiled.INDEX``): motion phase, ledger
+  channel of the current segment, trajectory counter (raised whenever the sphere's motion changes,
+  so predictions made against an older trajectory can be recognised as stale), rapid-collision
+  count, cell, and the scratch space of a contact cluster (:mod:`granframe.engine.loop`): 1 while
+  the sphere is a member, and in row q the cluster's q-th sphere (both meaningless, and the mark 0,
+  between events);
 * ``pred_t`` / ``pred_i`` — the sphere's earliest predicted interaction (pair, wall or segment
   end), its next cell crossing and the end of its motion segment: times (float64), and what
-  they are (int64).
+  they are (int32).
 """
 
 # ``tags`` columns
