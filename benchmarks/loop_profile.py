@@ -67,7 +67,9 @@ def child(system: str, n: int, events: int, counts_path: str, control: str) -> N
     for space in (mod, cells, motion, queue):
         for name in dir(space):
             dispatcher = getattr(space, name)
-            for cres in getattr(dispatcher, "overloads", {}).values():
+            # a kernel called from Python (``run``) was compiled as its Python entry (granframe.core.kernel.Kernel)
+            entry = getattr(dispatcher, "__dict__", {}).get("_python_entry")
+            for cres in [*getattr(dispatcher, "overloads", {}).values(), *getattr(entry, "overloads", {}).values()]:
                 library = cres.library
                 for f in library._final_module.functions:
                     if not f.is_declaration:
