@@ -185,3 +185,29 @@ def test_a_checkpoint_of_the_other_scheduler_is_refused():
     saved = gf.Simulation(*args, scheduler="reference").checkpoint_state()
     with pytest.raises(ValueError, match="not a compiled-scheduler state"):
         gf.Simulation(*args).restore(saved)
+
+
+def test_kernels_receive_row_indices_as_int64():
+    """The loop's tables hold int32, but every row, wall and phase index reaches a plug-in kernel as int64.
+
+    A kernel that builds a tuple of (i, ...) and (j, ...) needs both of one type, and one type means one
+    compiled version of each kernel.
+    """
+    from numba import types
+
+    rule, substrate = gf.VelocityDependentRestitution(), gf.RollingKineticFriction()
+    walls = gf.Walls((0.05, 0.05), alpha=0.9, beta=-0.85)
+    sim = gf.Simulation(gf.lattice_state(30, size=(0.05, 0.05), rms_speed=0.5, seed=2), rule, substrate, walls)
+    sim.run(until_rest=True)
+    assert sim.event_counts["pair"] and sim.event_counts["wall"] and sim.event_counts["stop"]
+    from granframe.engine.compiled import wall_rule_of
+
+    indices = {  # kernel: positions of its index arguments
+        rule.kernels()["pair"]: (1, 2), wall_rule_of(rule, walls).kernels()["wall"]: (1,),
+        substrate.kernels()["begin"]: (1,),
+        substrate.kernels()["end"]: (1, 2), walls.kernels()["wall_time"]: (1,), walls.kernels()["wall_normal"]: (1, 2),
+    }
+    for dispatcher, positions in indices.items():
+        assert dispatcher.signatures, dispatcher
+        for signature in dispatcher.signatures:
+            assert all(signature[k] == types.int64 for k in positions), (dispatcher, signature)

@@ -103,7 +103,8 @@ class CompiledScheduler(Scheduler):
         table = sim._initial_table
         n = table.shape[0]
         if n > MAX_SPHERES:
-            raise ValueError(f"particles: n = {n} is out of range for the compiled scheduler: allowed n ≤ {MAX_SPHERES}")
+            raise ValueError(f"particles: n = {n} is out of range for the compiled scheduler: "
+                             f"allowed n ≤ {MAX_SPHERES}")
         self.n = n
         self.mod = loop_module(kernel_map(sim.collision, sim.substrate, sim.boundary))
         self.coll_params, self.wall_params, self.sub_params, self.bnd_params = parameter_arrays(

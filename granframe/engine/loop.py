@@ -263,7 +263,7 @@ def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings
     images one period beyond the nearest are looked at too (:func:`image_pair_time`; ``images``
     True, as :func:`more_images` says, read once per prediction).
     """
-    j = cell_head[c]
+    j = np.int64(cell_head[c])  # row indices are int64 wherever they reach a kernel
     while j >= 0:
         if j != i:
             if images:
@@ -275,7 +275,7 @@ def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings
                 pred_i[i, KIND] = PAIR
                 pred_i[i, PARTNER] = j
                 pred_i[i, PARTNER_COUNT] = tags[j, COUNT]
-        j = cell_links[j, 0]
+        j = np.int64(cell_links[j, 0])
     return best
 
 
@@ -370,7 +370,7 @@ def scan_touching(P, tags, cell_head, cell_links, settings_int, bnd_params, ledg
                 cn = cells.neighbour(cx + ox, cy + oy, ncx, ncy, periodic)
                 if cn < 0:
                     continue
-                k = cell_head[cn]
+                k = np.int64(cell_head[cn])
                 while k >= 0:
                     if tags[k, IN_CLUSTER] == 0:
                         s = t - P[k, TLOC]
@@ -390,7 +390,7 @@ def scan_touching(P, tags, cell_head, cell_links, settings_int, bnd_params, ledg
                                 tags[k, IN_CLUSTER] = 1
                                 tags[total, CLUSTER] = k
                                 total += 1
-                    k = cell_links[k, 0]
+                    k = np.int64(cell_links[k, 0])
     return total
 
 
@@ -415,10 +415,10 @@ def grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, setting
         count = total
         e0 = 0.0
         for q in range(count):
-            e0 += kinetic_energy(P, tags[q, CLUSTER])
+            e0 += kinetic_energy(P, np.int64(tags[q, CLUSTER]))
         merge_rigid(P, tags, CLUSTER, count)
         for q in range(count):
-            k = tags[q, CLUSTER]
+            k = np.int64(tags[q, CLUSTER])
             e0 -= kinetic_energy(P, k)
             begin_segment(P, tags, pred_t, ledger, nphase, sub_params, k, t)
         ledger[LEDGER_PAIR] += e0
@@ -516,7 +516,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                                    i, t)
             physical = False
         elif pred_i[i, KIND] == PAIR:
-            j = pred_i[i, PARTNER]
+            j = np.int64(pred_i[i, PARTNER])
             if tags[j, COUNT] != pred_i[i, PARTNER_COUNT]:
                 counts[EV_STALE] += 1
                 physical = False
@@ -542,7 +542,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                                         sub_params, bnd_params, np.int64(2), t, np.int64(0))
                     release_cluster(tags, size)
                 for q in range(size):
-                    rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
+                    rapid |= collided(tags, tlast, settings, settings_int, np.int64(tags[q, CLUSTER]), t)
                 if rapid:
                     result_int[COLLAPSE_I] = i
                     result_int[COLLAPSE_J] = j
@@ -552,23 +552,23 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             result_int[LAST_I] = i
             result_int[LAST_J] = pred_i[i, PARTNER]
             advance(P, tags, ledger, i, t)
-            nx, ny = boundary_wall_normal(P, i, pred_i[i, PARTNER], bnd_params)
+            nx, ny = boundary_wall_normal(P, i, np.int64(pred_i[i, PARTNER]), bnd_params)
             # the sphere meets the wall with its contact cluster, as one body
             size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
                                 bnd_params, np.int64(1), t, np.int64(1))
             release_cluster(tags, size)
             e0 = 0.0
             for q in range(size):
-                k = tags[q, CLUSTER]
+                k = np.int64(tags[q, CLUSTER])
                 e0 += kinetic_energy(P, k)
                 wallrule_wall(P, k, nx, ny, t, tlast, wall_params)
                 unresolved_wall_bounce(P, k, nx, ny, settings[COLLAPSE_DT])
                 e0 -= kinetic_energy(P, k)
             ledger[LEDGER_WALL] += e0
             for q in range(size):
-                rapid |= collided(tags, tlast, settings, settings_int, tags[q, CLUSTER], t)
+                rapid |= collided(tags, tlast, settings, settings_int, np.int64(tags[q, CLUSTER]), t)
             for q in range(size):  # every member's new segment begins before any is predicted
-                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, tags[q, CLUSTER], t)
+                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, np.int64(tags[q, CLUSTER]), t)
             if rapid:
                 result_int[COLLAPSE_I] = i
                 result_int[COLLAPSE_J] = -1
@@ -576,7 +576,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             advance(P, tags, ledger, i, t)
             chan = tags[i, CHAN]
             e0 = kinetic_energy(P, i)
-            substrate_end(P, i, tags[i, PHASE], sub_params)
+            substrate_end(P, i, np.int64(tags[i, PHASE]), sub_params)
             ledger[chan] += e0 - kinetic_energy(P, i)
             tags[i, COUNT] += 1
             begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
@@ -590,7 +590,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             repredict = False
             physical = False
         for q in range(size):
-            k = tags[q, CLUSTER]
+            k = np.int64(tags[q, CLUSTER])
             if repredict:
                 predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
             queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
