@@ -86,10 +86,10 @@ PROBES = [
     ("            counts[EV_WALL] += 1\n", "            kind = 4\n            counts[EV_WALL] += 1\n"),
     ("        elif pred_i[i, KIND] == SEGMENT_END:\n",
      "        elif pred_i[i, KIND] == SEGMENT_END:\n            kind = 5\n"),
-    ("        for q in range(size):\n            k = tags[q, CLUSTER]\n            if repredict:\n"
+    ("        for q in range(size):\n            k = np.int64(tags[q, CLUSTER])\n            if repredict:\n"
      + PREDICT_CALL + "            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)\n",
      "        c1 = rdtsc()\n        cq = 0\n"
-     "        for q in range(size):\n            k = tags[q, CLUSTER]\n            if repredict:\n"
+     "        for q in range(size):\n            k = np.int64(tags[q, CLUSTER])\n            if repredict:\n"
      + PREDICT_CALL + "            cz = rdtsc()\n"
      "            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)\n"
      "            cq += rdtsc() - cz\n"
