@@ -106,9 +106,6 @@ class Kernel(CPUDispatcher):
     function only Python calls, such as ``run``).
     """
 
-    #: whether the Python entry is cached on disk (as the kernel is); False for a kernel rebuilt by unpickling
-    _entry_cached = False
-
     def __call__(self, *args, **kwargs):
         return self.python_entry(*args, **kwargs)
 
@@ -119,7 +116,7 @@ class Kernel(CPUDispatcher):
         if entry is None:
             options = {k: v for k, v in self.targetoptions.items() if k not in ("no_cpython_wrapper", "nopython")}
             entry = numba.njit(**options)(self.py_func)
-            if self._entry_cached:
+            if isinstance(self._cache, _SourcesStampedCache):  # the entry is cached on disk where the kernel is
                 entry._cache = _PythonEntryCache(self.py_func)
             self._python_entry = entry
         return entry
@@ -163,7 +160,6 @@ def kernel(func=None, *, inline: bool = False, **options):
     def decorate(f):
         dispatcher = numba.njit(**options)(f)
         dispatcher.__class__ = Kernel
-        dispatcher._entry_cached = options["cache"]
         if options["cache"]:
             dispatcher._cache = _SourcesStampedCache(dispatcher.py_func)
         return dispatcher

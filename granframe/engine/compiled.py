@@ -13,7 +13,8 @@ from .scheduler import Scheduler
 #: the integer type of the tags, predictions and cell lists. int32 halves the bytes the loop reads on every
 #: event (against int64: 1.02, 1.08 and 1.07 times the pair collisions per second at N = 4096, 65536 and 10⁶).
 #: It bounds the number of spheres; a sphere's trajectory counter wraps after 2³² motion changes, which is
-#: harmless (a prediction is only ever compared with the counter its partner had when it was made).
+#: harmless: a stale prediction would pass as valid only if its partner changed its motion exactly a multiple
+#: of 2³² times between the prediction and its turn in the queue.
 INDEX = np.int32
 #: most spheres a compiled scheduler takes (rows and partners are INDEX values)
 MAX_SPHERES = int(np.iinfo(INDEX).max)
