@@ -12,7 +12,7 @@ import pytest
 
 import granframe as gf
 from granframe import plugin
-from granframe.engine.compiled import CompiledScheduler
+from granframe.engine.compiled import CompiledScheduler, wall_rule_of
 from granframe.engine.reference import ReferenceScheduler
 from granframe.engine.scheduler import Scheduler
 from granframe.physics.base import CollisionRule, nested, parameter
@@ -200,8 +200,6 @@ def test_kernels_receive_row_indices_as_int64():
     sim = gf.Simulation(gf.lattice_state(30, size=(0.05, 0.05), rms_speed=0.5, seed=2), rule, substrate, walls)
     sim.run(until_rest=True)
     assert sim.event_counts["pair"] and sim.event_counts["wall"] and sim.event_counts["stop"]
-    from granframe.engine.compiled import wall_rule_of
-
     indices = {  # kernel: positions of its index arguments
         rule.kernels()["pair"]: (1, 2), wall_rule_of(rule, walls).kernels()["wall"]: (1,),
         substrate.kernels()["begin"]: (1,),
