@@ -186,6 +186,15 @@ print(t1 - t0, t2 - t1, time.perf_counter() - t2)
 """
 
 
+def child_env(**extra) -> dict:
+    """The environment of a timed start-up process: this one's, with Python's bytecode cache on (a default
+    Python writes and reads ``__pycache__``; ``PYTHONDONTWRITEBYTECODE``, set on some build machines, would
+    have every process compile granframe's modules from source), plus ``extra``."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra)
+    return env
+
+
 def bench_startup(repeats):
     """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
     caches, one more composition compiled once the shared kernels are cached, a process that loads
@@ -203,7 +212,7 @@ def bench_startup(repeats):
     colds, more, warms = [], [], []
     for _ in range(max(1, repeats // 2)):
         with tempfile.TemporaryDirectory() as tmp:
-            env = dict(os.environ, GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"), NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
+            env = child_env(GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"), NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
             colds.append(once(env, "paper"))
             more.append(once(env, "other"))
             warms += [once(env, "paper") for _ in range(repeats)]
@@ -226,7 +235,7 @@ def bench_startup(repeats):
 def bare_numba_process() -> float:
     """Wall seconds of a fresh Python process that imports numba and exits."""
     w = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import numba"], check=True)
+    subprocess.run([sys.executable, "-c", "import numba"], env=child_env(), check=True)
     return time.perf_counter() - w
 
 
@@ -243,7 +252,7 @@ def cached_numba_process(tmp) -> float:
     """Wall seconds of a fresh Python process that imports numba and calls one trivial function from numba's
     cache (filled by a first, untimed process in ``tmp``): the floor under any cached start of a numba code."""
     module = os.path.join(tmp, "cached_call.py")
-    env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
+    env = child_env(NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
     if not os.path.exists(module):
         with open(module, "w") as fh:
             fh.write(CACHED_CALL)
@@ -332,7 +341,8 @@ def markdown(rows, startup, load, path, args, others=None):
                                                           if r["system"] == "paper friction") + "."]
     if startup:
         cold, more, warm, imp, registries, floor = startup
-        lines += ["", f"Start-up (fresh processes; wall s, CPU s): the paper's composition compiled with empty caches "
+        lines += ["", f"Start-up (fresh processes with Python's bytecode cache on; wall s, CPU s): the paper's "
+                      f"composition compiled with empty caches "
                       f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
                       f"composition, the shared kernels cached, {more[0]:.1f} s, {more[1]:.1f} s; a process that loads "
                       f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` is "
