@@ -4,13 +4,15 @@ numba's reference counts cost two thirds of the loop's cycles before the kernels
 without them. These tests compile loops from scratch (numba cannot show the code of a function it
 loaded from its cache) in a subprocess with empty caches, and read the LLVM IR of ``run``, which
 holds every function it calls per event: no call to ``NRT_incref`` or ``NRT_decref`` may remain.
-They cover the built-in strategies; the plug-ins and the tutorial add their own compositions.
+They cover the built-in strategies, the four plug-ins shipped in ``plugins/`` and the tutorial's rule
+(docs/tutorial), whose kernels a user would write the same way.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -29,15 +31,36 @@ COMPOSITIONS = {
     "periodic_rolling": "gf.ConstantRestitution(0.8, 0.2), gf.RollingFriction(rolling_law='force'), "
                         "gf.Periodic((S, S))",
 }
+#: the plug-ins' and the tutorial's compositions (a leading State, where given, replaces the common start)
+PLUGIN_COMPOSITIONS = {
+    "tc": "granframe_tc.TCModel(1e-3, gf.ConstantRestitution(0.9, -0.5)), gf.RollingKineticFriction(), "
+          "gf.Walls((S, S), rule=granframe_tc.TCModel(1e-3, gf.ConstantRestitution(0.9, -0.5)))",
+    "viscoelastic": "granframe_viscoelastic.ViscoelasticRestitution(), gf.RollingKineticFriction(), "
+                    "gf.Walls((S, S), alpha=0.9, beta=-0.85)",
+    "spin": "granframe_spin.SpinCollision(0.9, -0.5), "
+            "granframe_spin.SpinningFriction(mu_spin=0.01, inner=gf.RollingKineticFriction()), "
+            "gf.Walls((S, S), rule=granframe_spin.SpinCollision(0.9, -0.5))",
+    "dish": "granframe_dish.dish_state(30, granframe_dish.CircularDish(S / 2), radius=0.001, rms_speed=0.3, seed=2), "
+            "gf.ConstantRestitution(0.9, -0.5), gf.RollingFriction(), granframe_dish.CircularDish(S / 2)",
+    "tutorial": "granframe_threshold.ThresholdRestitution(0.9, -0.5, 0.05), gf.RollingKineticFriction(), "
+                "gf.Walls((S, S), alpha=0.9, beta=-0.85)",
+}
+TUTORIAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "tutorial",
+                        "write-your-own-collision-rule.md")
 
 _SCRIPT = """
-import json, re, sys
+import importlib, json, re, sys
 import granframe as gf
 S = 0.02
 start = gf.lattice_state(36, size=(S, S), radius=0.001, rms_speed=0.3, seed=2)
+modules = {m: importlib.import_module(m) for m in json.loads(sys.argv[2])}
 found = {}
 for name, expr in json.loads(sys.argv[1]).items():
-    sim = gf.Simulation(start, *eval(expr))
+    parts = eval(expr, {"gf": gf, "S": S, **modules})
+    if isinstance(parts[0], gf.State):
+        sim = gf.Simulation(*parts)
+    else:
+        sim = gf.Simulation(start, *parts)
     sim.run(max_events=200)
     ir = "".join(sim.scheduler.mod.run.inspect_llvm().values())
     found[name] = sorted(set(re.findall(r"call [^\\n]*@(NRT_(?:incref|decref))\\b", ir)))
@@ -46,11 +69,17 @@ print(json.dumps(found))
 """
 
 
-def loops_reference_counting(compositions: dict, tmp_path) -> dict:
-    """{name: NRT reference-counting functions called by the freshly compiled loop of each composition}."""
+def loops_reference_counting(compositions: dict, tmp_path, modules=(), path=()) -> dict:
+    """{name: NRT reference-counting functions called by the freshly compiled loop of each composition}.
+
+    ``modules`` are imported for the compositions' expressions, from ``path`` (folders put first on the
+    subprocess's PYTHONPATH) or the installed packages.
+    """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "GRANFRAME_CACHE_DIR": str(tmp_path / "loops")}
-    out = subprocess.run([sys.executable, "-c", _SCRIPT, json.dumps(compositions)], env=env, capture_output=True,
-                         text=True, timeout=900)
+    if path:
+        env["PYTHONPATH"] = os.pathsep.join([*map(str, path), env.get("PYTHONPATH", "")])
+    out = subprocess.run([sys.executable, "-c", _SCRIPT, json.dumps(compositions), json.dumps(list(modules))],
+                         env=env, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -62,6 +91,19 @@ def test_this_numba_compiles_kernels_without_reference_counting():
 def test_builtin_loops_call_no_reference_counting(tmp_path):
     found = loops_reference_counting(COMPOSITIONS, tmp_path)
     for name in COMPOSITIONS:
+        assert found[name + ":size"] > 10_000, "the loop's LLVM IR was not available (loaded from a cache?)"
+        assert found[name] == [], f"{name}: the event loop calls {found[name]}"
+
+
+def test_plugin_and_tutorial_loops_call_no_reference_counting(tmp_path):
+    code = re.search(r'```python title="granframe_threshold.py"\n(.*?)```', open(TUTORIAL, encoding="utf-8").read(),
+                     re.S).group(1)
+    (tmp_path / "tutorial").mkdir()
+    (tmp_path / "tutorial" / "granframe_threshold.py").write_text(code, encoding="utf-8")
+    found = loops_reference_counting(PLUGIN_COMPOSITIONS, tmp_path, path=[tmp_path / "tutorial"],
+                                     modules=["granframe_tc", "granframe_viscoelastic", "granframe_spin",
+                                              "granframe_dish", "granframe_threshold"])
+    for name in PLUGIN_COMPOSITIONS:
         assert found[name + ":size"] > 10_000, "the loop's LLVM IR was not available (loaded from a cache?)"
         assert found[name] == [], f"{name}: the event loop calls {found[name]}"
 
