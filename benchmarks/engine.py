@@ -229,7 +229,31 @@ def bench_startup(repeats):
           f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s, "
           f"numba's registries {registries:.2f} s); a process that only imports numba {floor[0]:.2f} s, one that "
           f"also calls one cached function {floor[1]:.2f} s", flush=True)
-    return med[0], med[1], med[2], imp, registries, floor
+    return med[0], med[1], med[2], imp, registries, floor, bench_reproduce_compile()
+
+
+REPRODUCE_COMPILE = """
+from granframe.paper.runs import compile_plan
+print(compile_plan(processes=2))
+"""
+
+
+def bench_reproduce_compile() -> tuple[float, float, int]:
+    """(wall s, CPU s, loops) of ``granframe reproduce``'s first step in a fresh process with empty caches:
+    the event loops of every physics combination it runs, cold ones in 2 worker processes at once."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = child_env(GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"), NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
+        w = time.perf_counter()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        out = subprocess.run([sys.executable, "-c", REPRODUCE_COMPILE], env=env, capture_output=True, text=True,
+                             check=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall = time.perf_counter() - w
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    loops = int(out.stdout.split()[-1])
+    print(f"granframe reproduce's compile step, empty caches: {loops} loops in {wall:.1f} s wall, {cpu:.1f} s CPU "
+          f"({wall / loops:.1f} s wall per loop)", flush=True)
+    return wall, cpu, loops
 
 
 def bare_numba_process() -> float:
@@ -340,7 +364,7 @@ def markdown(rows, startup, load, path, args, others=None):
         lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
                                                           if r["system"] == "paper friction") + "."]
     if startup:
-        cold, more, warm, imp, registries, floor = startup
+        cold, more, warm, imp, registries, floor, study = startup
         lines += ["", f"Start-up (fresh processes with Python's bytecode cache on; wall s, CPU s): the paper's "
                       f"composition compiled with empty caches "
                       f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
@@ -349,7 +373,10 @@ def markdown(rows, startup, load, path, args, others=None):
                       f"{imp:.2f} s and numba's registries, which its first compiled call loads (`numba.np.arraymath`, "
                       f"whose BLAS check imports `scipy.linalg`), {registries:.2f} s. A fresh process that only "
                       f"imports numba and exits takes {floor[0]:.2f} s; one that also calls a one-line function "
-                      f"from numba's cache {floor[1]:.2f} s: the floor under any cached start of a numba code."]
+                      f"from numba's cache {floor[1]:.2f} s: the floor under any cached start of a numba code. "
+                      f"`granframe reproduce` compiles the loops of its {study[2]} physics combinations first, "
+                      f"cold ones in 2 worker processes at once: with empty caches, in a fresh process, "
+                      f"{study[0]:.1f} s wall, {study[1]:.1f} s CPU."]
     lines += ["", "## Against the targets (issue 8)", "",
               "| target | measured | met? |", "| --- | --- | --- |"]
     def verdict(value, want, at_most=False):
@@ -366,9 +393,11 @@ def markdown(rows, startup, load, path, args, others=None):
             lines.append(f"| {system}, N = {n}: ≥ {want:.2g} {what} | wall {got[key]:.3g}; CPU {got[key + ' CPU']:.3g} "
                          f"| wall {verdict(got[key], want)}; CPU {verdict(got[key + ' CPU'], want)} |")
     if startup:
+        per_loop = study[0] / study[2]
         lines.append(f"| compile ≤ 10 s per composition | first {cold[0]:.1f} s wall, {cold[1]:.1f} s CPU; one more "
-                     f"{more[0]:.1f} s wall, {more[1]:.1f} s CPU | first: {verdict(cold[0], 10, True)}; one more: "
-                     f"{verdict(more[0], 10, True)} (wall) |")
+                     f"{more[0]:.1f} s wall, {more[1]:.1f} s CPU; `granframe reproduce`'s {study[2]} in {study[0]:.1f} "
+                     f"s wall ({per_loop:.1f} s each, 2 workers) | first: {verdict(cold[0], 10, True)}; one more: "
+                     f"{verdict(more[0], 10, True)}; reproduce: {verdict(per_loop, 10, True)} (wall) |")
         lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU (a process that "
                      f"imports numba and calls one cached function: {floor[1]:.2f} s) | wall "
                      f"{verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)}; above that floor "

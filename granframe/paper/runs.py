@@ -245,6 +245,13 @@ def _warm_up(tasks, processes: int) -> int:
     return compile_loops(compositions, processes)
 
 
+def compile_plan(plan: Plan = FULL, processes: int = 2) -> int:
+    """Compile (or load from the cache) the event loop of every physics combination ``plan`` runs, the
+    thermalisations' included, cold loops in ``processes`` workers at once: the first step of
+    :func:`run_all`. Returns how many loops."""
+    return _warm_up(_tasks(plan), processes)
+
+
 def _pool(processes):
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
     return ProcessPoolExecutor(max_workers=processes, mp_context=ctx)
