@@ -10,8 +10,9 @@ Systems:
   d = 5 mm in 0.25 m × 0.25 m; the box grows with N), from a thermalised start (N ≤ 10⁴) to rest;
 * **cell widths** — the elastic disks of ``--cell-n`` spheres with cells at least
   ``--cell-factors`` diameters wide (default 1): fewer crossings, more spheres per prediction;
-* **start-up** — a cold compile of the paper's composition (empty caches, a fresh process) and a
-  cached process start (import, build, first events), as medians of fresh processes.
+* **start-up** — a cold compile of the paper's composition (empty caches, a fresh process), one more
+  composition, a cached process start (import, build, first events), as medians of fresh processes,
+  and ``granframe reproduce``'s compile step from empty caches (every combination it runs).
 
 Per row it prints events/s, pair collisions/s, ns/event, events per pair collision, the fractions
 of cell crossings and stale predictions, wall and CPU time. The Markdown page names the commit,
@@ -199,7 +200,8 @@ def bench_startup(repeats):
     """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
     caches, one more composition compiled once the shared kernels are cached, a process that loads
     everything from the cache; and, in that last process, the wall seconds of ``import granframe`` and of
-    loading numba's registries."""
+    loading numba's registries. Then the floors of a numba process (:func:`bare_numba_process`,
+    :func:`cached_numba_process`) and ``granframe reproduce``'s compile step (:func:`bench_reproduce_compile`)."""
     def once(env, composition):
         w = time.perf_counter()
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
