@@ -96,8 +96,8 @@ def test_builtin_loops_call_no_reference_counting(tmp_path):
 
 
 def test_plugin_and_tutorial_loops_call_no_reference_counting(tmp_path):
-    code = re.search(r'```python title="granframe_threshold.py"\n(.*?)```', open(TUTORIAL, encoding="utf-8").read(),
-                     re.S).group(1)
+    with open(TUTORIAL, encoding="utf-8") as fh:
+        code = re.search(r'```python title="granframe_threshold.py"\n(.*?)```', fh.read(), re.S).group(1)
     (tmp_path / "tutorial").mkdir()
     (tmp_path / "tutorial" / "granframe_threshold.py").write_text(code, encoding="utf-8")
     found = loops_reference_counting(PLUGIN_COMPOSITIONS, tmp_path, path=[tmp_path / "tutorial"],
