@@ -72,32 +72,35 @@ def rdtsc(typingctx):
 #: (where, what): each ``where`` must occur exactly once in the loop template
 PREDICT_CALL = ("                predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, "
                 "bnd_params, k, t)\n")
+QUEUE_CALL = "                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)\n"
 PROBES = [
     ("from granframe.core.kernel import kernel\n",
      "from granframe.core.kernel import kernel\nfrom granframe.core.probe import rdtsc\n"),
-    ("        i, tnext = queue.earliest(block_arg, tree_key, tree_block)\n",
-     "        c0 = rdtsc()\n        i, tnext = queue.earliest(block_arg, tree_key, tree_block)\n"),
-    ("        if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:\n            counts[EV_CELL] += 1\n",
-     f"        kind = 0\n        result[{POP}] += rdtsc() - c0\n"
-     "        if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:\n"
-     "            kind = 1\n            counts[EV_CELL] += 1\n"),
-    ("                counts[EV_STALE] += 1\n", "                kind = 2\n                counts[EV_STALE] += 1\n"),
-    ("                counts[EV_PAIR] += 1\n", "                kind = 3\n                counts[EV_PAIR] += 1\n"),
-    ("            counts[EV_WALL] += 1\n", "            kind = 4\n            counts[EV_WALL] += 1\n"),
-    ("        elif pred_i[i, KIND] == SEGMENT_END:\n",
-     "        elif pred_i[i, KIND] == SEGMENT_END:\n            kind = 5\n"),
+    ("        if predict_all:\n            size = P.shape[0]\n",
+     "        c0 = rdtsc()\n        kind = 0\n        if predict_all:\n            size = P.shape[0]\n"),
+    ("            if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:\n                counts[EV_CELL] += 1\n",
+     f"            result[{POP}] += rdtsc() - c0\n"
+     "            if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:\n"
+     "                kind = 1\n                counts[EV_CELL] += 1\n"),
+    ("                    counts[EV_STALE] += 1\n",
+     "                    kind = 2\n                    counts[EV_STALE] += 1\n"),
+    ("                    counts[EV_PAIR] += 1\n",
+     "                    kind = 3\n                    counts[EV_PAIR] += 1\n"),
+    ("                counts[EV_WALL] += 1\n", "                kind = 4\n                counts[EV_WALL] += 1\n"),
+    ("            elif pred_i[i, KIND] == SEGMENT_END:\n",
+     "            elif pred_i[i, KIND] == SEGMENT_END:\n                kind = 5\n"),
     ("        for q in range(size):\n            k = np.int64(tags[q, CLUSTER])\n            if repredict:\n"
-     + PREDICT_CALL + "            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)\n",
+     + PREDICT_CALL + "            if not predict_all:\n" + QUEUE_CALL,
      "        c1 = rdtsc()\n        cq = 0\n"
      "        for q in range(size):\n            k = np.int64(tags[q, CLUSTER])\n            if repredict:\n"
-     + PREDICT_CALL + "            cz = rdtsc()\n"
-     "            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)\n"
-     "            cq += rdtsc() - cz\n"
+     + PREDICT_CALL + "            if not predict_all:\n                cz = rdtsc()\n" + QUEUE_CALL
+     + "                cq += rdtsc() - cz\n"
      "        c2 = rdtsc()\n"
-     f"        result[{BODY} + 3 * kind] += c1 - c0\n"
-     f"        result[{PREDICT} + 3 * kind] += c2 - c1 - cq\n"
-     f"        result[{QUEUE} + 3 * kind] += cq\n"
-     f"        result[{EVENTS} + kind] += 1.0\n"),
+     "        if not predict_all:  # the set-up's predictions are no event\n"
+     f"            result[{BODY} + 3 * kind] += c1 - c0\n"
+     f"            result[{PREDICT} + 3 * kind] += c2 - c1 - cq\n"
+     f"            result[{QUEUE} + 3 * kind] += cq\n"
+     f"            result[{EVENTS} + kind] += 1.0\n"),
     ("    cx, cy, dx, dy = cells.move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, i)\n",
      "    m0 = rdtsc()\n"
      "    cx, cy, dx, dy = cells.move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, i)\n"

@@ -136,9 +136,12 @@ class CompiledScheduler(Scheduler):
         self.ids = np.arange(n)
         self.result = np.array([sim.time])
         self.result_int = np.full(T.NRESULT_INT, -1, dtype=np.int64)
-        self.mod.prepare(self.P, self.tags, self.cell_head, self.cell_links, self.pred_t, self.pred_i, self.key,
-                         self.block_min, self.block_arg, self.tree_key, self.tree_block, self.ledger, self.nphase,
-                         self.settings, self.settings_int, self.sub_params, self.bnd_params, sim.time)
+        self.mod.prepare(self.P, self.tags, self.cell_head, self.cell_links, self.pred_t, self.ledger, self.nphase,
+                         self.settings, self.settings_int, self.sub_params, sim.time)
+        self.settings_int[T.PREDICT_ALL] = 1  # the loop predicts every sphere at its one prediction site
+        self._run_loop()
+        self.settings_int[T.PREDICT_ALL] = 0
+        queue.build(self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.pred_t)
 
     # ------------------------------------------------------------------ running
     def advance(self, sim, until, max_events, stop_energy, stop_at_rest=False):
@@ -153,14 +156,18 @@ class CompiledScheduler(Scheduler):
             budget = min(budget, every - done % every)  # stop at the next resort point
         self.settings_int[T.EVENT_BUDGET] = budget
         self.result[T.TIME] = sim.time
-        self.mod.run(self.P, self.tags, self.tlast, self.cell_head, self.cell_links, self.pred_t, self.pred_i,
-                     self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.ledger,
-                     self.event_counts, self.nphase, self.settings, self.settings_int, self.coll_params,
-                     self.wall_params, self.sub_params, self.bnd_params, self.result, self.result_int)
+        self._run_loop()
         events = int(self.result_int[T.EVENTS])
         if every and events and (done + events) % every == 0:
             self.resort()
         return int(self.result_int[T.STATUS]), float(self.result[T.TIME]), events
+
+    def _run_loop(self) -> None:
+        """Call the compiled loop on this scheduler's arrays (its settings decide what it does)."""
+        self.mod.run(self.P, self.tags, self.tlast, self.cell_head, self.cell_links, self.pred_t, self.pred_i,
+                     self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.ledger,
+                     self.event_counts, self.nphase, self.settings, self.settings_int, self.coll_params,
+                     self.wall_params, self.sub_params, self.bnd_params, self.result, self.result_int)
 
     def all_at_rest(self) -> bool:
         return int(self.nphase[L.REST]) == self.n

@@ -103,6 +103,7 @@ from granframe.engine.tables import (
     PARTNER_COUNT,
     PERIODIC,
     PHASE,
+    PREDICT_ALL,
     RAPID,
     SEGMENT_END,
     STATUS,
@@ -435,9 +436,13 @@ def release_cluster(tags, count):
 
 
 @kernel
-def prepare(P, tags, cell_head, cell_links, pred_t, pred_i, key, block_min, block_arg, tree_key, tree_block, ledger,
-            nphase, settings, settings_int, sub_params, bnd_params, t):
-    """Build the cells, start every sphere's segment at time t (s) and predict every event."""
+def prepare(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings, settings_int, sub_params, t):
+    """Build the cells and start every sphere's segment at time t (s).
+
+    Every sphere's events are predicted next by :func:`run` with ``settings_int[PREDICT_ALL]`` set,
+    at its one prediction site (compiled once per loop, not again here), and the queue is built from
+    them (:func:`granframe.engine.queue.build`).
+    """
     n = P.shape[0]
     ncx = settings_int[NCX]
     ncy = settings_int[NCY]
@@ -452,9 +457,6 @@ def prepare(P, tags, cell_head, cell_links, pred_t, pred_i, key, block_min, bloc
         cy = min(max(int(P[i, Y] / settings[CELL_WY]), 0), ncy - 1)
         cells.insert(cell_head, cell_links, tags, i, cy * ncx + cx)
         begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
-    for i in range(n):
-        predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, i, t)
-    queue.build(key, block_min, block_arg, tree_key, tree_block, pred_t)
 
 
 # ----------------------------------------------------------------------------- the loop
@@ -480,7 +482,9 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
 
     Every event ends in one place: the spheres it changed (``tags[:size, CLUSTER]``) are predicted
     anew and their queue keys updated, in order. That single site is where :func:`predict` and the
-    queue update are inlined.
+    queue update are inlined. With ``settings_int[PREDICT_ALL]`` set, the loop instead predicts every
+    sphere there, in row order at time ``result[TIME]``, and returns (the set-up after :func:`prepare`;
+    the caller then builds the queue).
     """
     until = settings[STOP_TIME]
     max_events = settings_int[EVENT_BUDGET]
@@ -492,108 +496,119 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
     t = result[TIME]
     result_int[COLLAPSE_I] = -1
     result_int[COLLAPSE_J] = -1
+    predict_all = settings_int[PREDICT_ALL] != 0
     while True:
-        if n_events >= max_events:
-            status = MAX_EVENTS
-            break
-        i, tnext = queue.earliest(block_arg, tree_key, tree_block)
-        if tnext > until or tnext == INF:
-            # nothing happens before `until` (or ever): the state stays valid up to `until`
-            if until < INF:
-                t = until
-            status = UNTIL
-            break
-        t = tnext
-        n_events += 1
-        tags[0, CLUSTER] = i
-        size = 1
         repredict = True  # predict the changed spheres anew (else only their keys changed)
         physical = True  # an event that can meet a stop condition (not bookkeeping)
         rapid = False
-        if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:
-            counts[EV_CELL] += 1
-            repredict = cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params,
-                                   i, t)
+        if predict_all:
+            size = P.shape[0]
+            for q in range(size):
+                tags[q, CLUSTER] = q
             physical = False
-        elif pred_i[i, KIND] == PAIR:
-            j = np.int64(pred_i[i, PARTNER])
-            if tags[j, COUNT] != pred_i[i, PARTNER_COUNT]:
-                counts[EV_STALE] += 1
+        elif n_events >= max_events:
+            status = MAX_EVENTS
+            break
+        else:
+            i, tnext = queue.earliest(block_arg, tree_key, tree_block)
+            if tnext > until or tnext == INF:
+                # nothing happens before `until` (or ever): the state stays valid up to `until`
+                if until < INF:
+                    t = until
+                status = UNTIL
+                break
+            t = tnext
+            n_events += 1
+            tags[0, CLUSTER] = i
+            size = 1
+            if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:
+                counts[EV_CELL] += 1
+                repredict = cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int,
+                                       bnd_params, i, t)
                 physical = False
-            else:
-                counts[EV_PAIR] += 1
-                result_int[LAST_KIND] = EV_PAIR
+            elif pred_i[i, KIND] == PAIR:
+                j = np.int64(pred_i[i, PARTNER])
+                if tags[j, COUNT] != pred_i[i, PARTNER_COUNT]:
+                    counts[EV_STALE] += 1
+                    physical = False
+                else:
+                    counts[EV_PAIR] += 1
+                    result_int[LAST_KIND] = EV_PAIR
+                    result_int[LAST_I] = i
+                    result_int[LAST_J] = j
+                    advance(P, tags, ledger, i, t)
+                    advance(P, tags, ledger, j, t)
+                    dx, dy = boundary_image(P[i, X] - P[j, X], P[i, Y] - P[j, Y], bnd_params)
+                    r = math.sqrt(dx * dx + dy * dy)
+                    e0 = kinetic_energy(P, i) + kinetic_energy(P, j)
+                    collision_pair(P, i, j, dx / r, dy / r, t, tlast, coll_params)
+                    unresolved_pair_bounce(P, i, j, dx / r, dy / r, settings[COLLAPSE_DT])
+                    ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
+                    begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
+                    begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
+                    tags[1, CLUSTER] = j
+                    size = 2
+                    if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
+                        size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int,
+                                            sub_params, bnd_params, np.int64(2), t, np.int64(0))
+                        release_cluster(tags, size)
+                    for q in range(size):
+                        rapid |= collided(tags, tlast, settings, settings_int, np.int64(tags[q, CLUSTER]), t)
+                    if rapid:
+                        result_int[COLLAPSE_I] = i
+                        result_int[COLLAPSE_J] = j
+            elif pred_i[i, KIND] == WALL:
+                counts[EV_WALL] += 1
+                result_int[LAST_KIND] = EV_WALL
                 result_int[LAST_I] = i
-                result_int[LAST_J] = j
+                result_int[LAST_J] = pred_i[i, PARTNER]
                 advance(P, tags, ledger, i, t)
-                advance(P, tags, ledger, j, t)
-                dx, dy = boundary_image(P[i, X] - P[j, X], P[i, Y] - P[j, Y], bnd_params)
-                r = math.sqrt(dx * dx + dy * dy)
-                e0 = kinetic_energy(P, i) + kinetic_energy(P, j)
-                collision_pair(P, i, j, dx / r, dy / r, t, tlast, coll_params)
-                unresolved_pair_bounce(P, i, j, dx / r, dy / r, settings[COLLAPSE_DT])
-                ledger[LEDGER_PAIR] += e0 - kinetic_energy(P, i) - kinetic_energy(P, j)
-                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
-                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, j, t)
-                tags[1, CLUSTER] = j
-                size = 2
-                if moving_as_one(P, i, j):  # a sustained contact: the pair takes its contact cluster along
-                    size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int,
-                                        sub_params, bnd_params, np.int64(2), t, np.int64(0))
-                    release_cluster(tags, size)
+                nx, ny = boundary_wall_normal(P, i, np.int64(pred_i[i, PARTNER]), bnd_params)
+                # the sphere meets the wall with its contact cluster, as one body
+                size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
+                                    bnd_params, np.int64(1), t, np.int64(1))
+                release_cluster(tags, size)
+                e0 = 0.0
+                for q in range(size):
+                    k = np.int64(tags[q, CLUSTER])
+                    e0 += kinetic_energy(P, k)
+                    wallrule_wall(P, k, nx, ny, t, tlast, wall_params)
+                    unresolved_wall_bounce(P, k, nx, ny, settings[COLLAPSE_DT])
+                    e0 -= kinetic_energy(P, k)
+                ledger[LEDGER_WALL] += e0
                 for q in range(size):
                     rapid |= collided(tags, tlast, settings, settings_int, np.int64(tags[q, CLUSTER]), t)
+                for q in range(size):  # every member's new segment begins before any is predicted
+                    begin_segment(P, tags, pred_t, ledger, nphase, sub_params, np.int64(tags[q, CLUSTER]), t)
                 if rapid:
                     result_int[COLLAPSE_I] = i
-                    result_int[COLLAPSE_J] = j
-        elif pred_i[i, KIND] == WALL:
-            counts[EV_WALL] += 1
-            result_int[LAST_KIND] = EV_WALL
-            result_int[LAST_I] = i
-            result_int[LAST_J] = pred_i[i, PARTNER]
-            advance(P, tags, ledger, i, t)
-            nx, ny = boundary_wall_normal(P, i, np.int64(pred_i[i, PARTNER]), bnd_params)
-            # the sphere meets the wall with its contact cluster, as one body
-            size = grow_cluster(P, tags, cell_head, cell_links, pred_t, ledger, nphase, settings_int, sub_params,
-                                bnd_params, np.int64(1), t, np.int64(1))
-            release_cluster(tags, size)
-            e0 = 0.0
-            for q in range(size):
-                k = np.int64(tags[q, CLUSTER])
-                e0 += kinetic_energy(P, k)
-                wallrule_wall(P, k, nx, ny, t, tlast, wall_params)
-                unresolved_wall_bounce(P, k, nx, ny, settings[COLLAPSE_DT])
-                e0 -= kinetic_energy(P, k)
-            ledger[LEDGER_WALL] += e0
-            for q in range(size):
-                rapid |= collided(tags, tlast, settings, settings_int, np.int64(tags[q, CLUSTER]), t)
-            for q in range(size):  # every member's new segment begins before any is predicted
-                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, np.int64(tags[q, CLUSTER]), t)
-            if rapid:
-                result_int[COLLAPSE_I] = i
-                result_int[COLLAPSE_J] = -1
-        elif pred_i[i, KIND] == SEGMENT_END:
-            advance(P, tags, ledger, i, t)
-            chan = tags[i, CHAN]
-            e0 = kinetic_energy(P, i)
-            substrate_end(P, i, np.int64(tags[i, PHASE]), sub_params)
-            ledger[chan] += e0 - kinetic_energy(P, i)
-            tags[i, COUNT] += 1
-            begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
-            result_int[LAST_KIND] = EV_STOP if tags[i, PHASE] == REST else EV_SLIP_END
-            result_int[LAST_I] = i
-            result_int[LAST_J] = -1
-            counts[result_int[LAST_KIND]] += 1
-        else:
-            # nothing predicted for this sphere (resting): park it
-            pred_t[i, EVENT_TIME] = INF
-            repredict = False
-            physical = False
+                    result_int[COLLAPSE_J] = -1
+            elif pred_i[i, KIND] == SEGMENT_END:
+                advance(P, tags, ledger, i, t)
+                chan = tags[i, CHAN]
+                e0 = kinetic_energy(P, i)
+                substrate_end(P, i, np.int64(tags[i, PHASE]), sub_params)
+                ledger[chan] += e0 - kinetic_energy(P, i)
+                tags[i, COUNT] += 1
+                begin_segment(P, tags, pred_t, ledger, nphase, sub_params, i, t)
+                result_int[LAST_KIND] = EV_STOP if tags[i, PHASE] == REST else EV_SLIP_END
+                result_int[LAST_I] = i
+                result_int[LAST_J] = -1
+                counts[result_int[LAST_KIND]] += 1
+            else:
+                # nothing predicted for this sphere (resting): park it
+                pred_t[i, EVENT_TIME] = INF
+                repredict = False
+                physical = False
         for q in range(size):
             k = np.int64(tags[q, CLUSTER])
             if repredict:
                 predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
-            queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
+            if not predict_all:
+                queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
+        if predict_all:
+            status = UNTIL
+            break
         if rapid:
             status = COLLAPSE
             break
