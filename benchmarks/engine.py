@@ -196,6 +196,16 @@ def child_env(**extra) -> dict:
     return env
 
 
+def timed_child(code: str, env: dict, *args: str) -> tuple[float, float, str]:
+    """(wall s, CPU s, standard output) of a fresh Python process running ``code`` with ``args``."""
+    w = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True, check=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return time.perf_counter() - w, cpu, out.stdout
+
+
 def bench_startup(repeats):
     """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
     caches, one more composition compiled once the shared kernels are cached, a process that loads
@@ -203,13 +213,8 @@ def bench_startup(repeats):
     loading numba's registries. Then the floors of a numba process (:func:`bare_numba_process`,
     :func:`cached_numba_process`) and ``granframe reproduce``'s compile step (:func:`bench_reproduce_compile`)."""
     def once(env, composition):
-        w = time.perf_counter()
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        out = subprocess.run([sys.executable, "-c", STARTUP, composition], env=env, capture_output=True, text=True,
-                             check=True)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
-        return time.perf_counter() - w, cpu, *map(float, out.stdout.split()[:2])
+        wall, cpu, out = timed_child(STARTUP, env, composition)
+        return wall, cpu, *map(float, out.split()[:2])
 
     colds, more, warms = [], [], []
     for _ in range(max(1, repeats // 2)):
@@ -245,14 +250,8 @@ def bench_reproduce_compile() -> tuple[float, float, int]:
     the event loops of every physics combination it runs, cold ones in 2 worker processes at once."""
     with tempfile.TemporaryDirectory() as tmp:
         env = child_env(GRANFRAME_CACHE_DIR=os.path.join(tmp, "gf"), NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
-        w = time.perf_counter()
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        out = subprocess.run([sys.executable, "-c", REPRODUCE_COMPILE], env=env, capture_output=True, text=True,
-                             check=True)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    wall = time.perf_counter() - w
-    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
-    loops = int(out.stdout.split()[-1])
+        wall, cpu, out = timed_child(REPRODUCE_COMPILE, env)
+    loops = int(out.split()[-1])
     print(f"granframe reproduce's compile step, empty caches: {loops} loops in {wall:.1f} s wall, {cpu:.1f} s CPU "
           f"({wall / loops:.1f} s wall per loop)", flush=True)
     return wall, cpu, loops
