@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,6 +36,16 @@ settings.register_profile(
     derandomize=os.environ.get("CI") == "true",  # reproducible in CI, exploratory locally
 )
 settings.load_profile("granframe")
+
+
+#: the tutorial the tests run as printed (docs/tutorial)
+TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial" / "write-your-own-collision-rule.md"
+_BLOCK = re.compile(r'```(\w+)(?: title="([^"]+)")?\n(.*?)```', re.S)
+
+
+def tutorial_blocks():
+    """The tutorial's code blocks as (language, file name or '', code)."""
+    return _BLOCK.findall(TUTORIAL.read_text(encoding="utf-8"))
 
 
 def full_or(small, full):

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import subprocess
 import sys
 import textwrap
@@ -24,6 +23,8 @@ import pytest
 import granframe as gf
 from granframe.core.kernel import NRT_FREE, kernel
 from granframe.engine.codegen import ReferenceCountingWarning
+
+from conftest import tutorial_blocks
 
 #: compositions compiled by the test: (name, Python expression of (collision, substrate, boundary, periodic))
 COMPOSITIONS = {
@@ -45,8 +46,6 @@ PLUGIN_COMPOSITIONS = {
     "tutorial": "granframe_threshold.ThresholdRestitution(0.9, -0.5, 0.05), gf.RollingKineticFriction(), "
                 "gf.Walls((S, S), alpha=0.9, beta=-0.85)",
 }
-TUTORIAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "tutorial",
-                        "write-your-own-collision-rule.md")
 
 _SCRIPT = """
 import importlib, json, re, sys
@@ -96,8 +95,7 @@ def test_builtin_loops_call_no_reference_counting(tmp_path):
 
 
 def test_plugin_and_tutorial_loops_call_no_reference_counting(tmp_path):
-    with open(TUTORIAL, encoding="utf-8") as fh:
-        code = re.search(r'```python title="granframe_threshold.py"\n(.*?)```', fh.read(), re.S).group(1)
+    code = next(code for _, title, code in tutorial_blocks() if title == "granframe_threshold.py")
     (tmp_path / "tutorial").mkdir()
     (tmp_path / "tutorial" / "granframe_threshold.py").write_text(code, encoding="utf-8")
     found = loops_reference_counting(PLUGIN_COMPOSITIONS, tmp_path, path=[tmp_path / "tutorial"],

@@ -11,7 +11,6 @@ import re
 import runpy
 import sys
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,12 +18,8 @@ import pytest
 from granframe.physics import registry
 from granframe.config import load_config
 
-TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial" / "write-your-own-collision-rule.md"
-BLOCK = re.compile(r'```(\w+)(?: title="([^"]+)")?\n(.*?)```', re.S)
-
-
-def blocks():
-    return [(lang, title, code) for lang, title, code in BLOCK.findall(TUTORIAL.read_text(encoding="utf-8"))]
+from conftest import TUTORIAL
+from conftest import tutorial_blocks as blocks
 
 
 @pytest.fixture(scope="module")
