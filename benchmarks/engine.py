@@ -174,8 +174,6 @@ t0 = time.perf_counter()
 import granframe as gf
 from granframe.engine.compiled import CompiledScheduler
 t1 = time.perf_counter()
-import numba.np.arraymath  # what numba's first compiled call loads: its numpy registries and BLAS check
-t2 = time.perf_counter()
 st = gf.lattice_state(50, seed=1)
 if sys.argv[1] == "paper":
     physics = gf.VelocityDependentRestitution(), gf.RollingKineticFriction()
@@ -183,7 +181,7 @@ else:  # another composition: what one more costs once the shared kernels are ca
     physics = gf.ConstantRestitution(0.9, -0.5), gf.RollingFriction()
 sim = gf.Simulation(st, *physics, gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
 sim.run(max_events=100)
-print(t1 - t0, t2 - t1, time.perf_counter() - t2)
+print(t1 - t0, time.perf_counter() - t1)
 """
 
 
@@ -209,9 +207,11 @@ def timed_child(code: str, env: dict, *args: str) -> tuple[float, float, str]:
 def bench_startup(repeats):
     """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
     caches, one more composition compiled once the shared kernels are cached, a process that loads
-    everything from the cache; and, in that last process, the wall seconds of ``import granframe`` and of
-    loading numba's registries. Then the floors of a numba process (:func:`bare_numba_process`,
-    :func:`cached_numba_process`) and ``granframe reproduce``'s compile step (:func:`bench_reproduce_compile`)."""
+    everything from the cache; and, in that last process, the wall seconds of ``import granframe`` (numba's
+    registries included: granframe loads them at import, :mod:`granframe.core.startup`) and of building and
+    running the simulation. Then the floors of a numba process (:func:`bare_numba_process`,
+    :func:`cached_numba_process`, plain and settled as granframe settles it) and ``granframe reproduce``'s
+    compile step (:func:`bench_reproduce_compile`)."""
     def once(env, composition):
         wall, cpu, out = timed_child(STARTUP, env, composition)
         return wall, cpu, *map(float, out.split()[:2])
@@ -225,18 +225,20 @@ def bench_startup(repeats):
             warms += [once(env, "paper") for _ in range(repeats)]
     med = [tuple(statistics.median(x[k] for x in runs) for k in range(2)) for runs in (colds, more, warms)]
     imp = statistics.median(w[2] for w in warms)
-    registries = statistics.median(w[3] for w in warms)
-    bare, called = [], []
+    build = statistics.median(w[3] for w in warms)
+    bare, called, settled = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):  # interleaved
             bare.append(bare_numba_process())
             called.append(cached_numba_process(tmp))
-    floor = (statistics.median(bare), statistics.median(called))
+            settled.append(cached_numba_process(tmp, settle=True))
+    floor = tuple(statistics.median(x) for x in (bare, called, settled))
     print(f"start-up (wall s, CPU s): cold process {med[0][0]:.1f}, {med[0][1]:.1f}; one more composition "
           f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s, "
-          f"numba's registries {registries:.2f} s); a process that only imports numba {floor[0]:.2f} s, one that "
-          f"also calls one cached function {floor[1]:.2f} s", flush=True)
-    return med[0], med[1], med[2], imp, registries, floor, bench_reproduce_compile()
+          f"build and run {build:.2f} s); a process that only imports numba {floor[0]:.2f} s, one that also calls "
+          f"one cached function {floor[1]:.2f} s, the same settled as granframe settles numba {floor[2]:.2f} s",
+          flush=True)
+    return med[0], med[1], med[2], imp, build, floor, bench_reproduce_compile()
 
 
 REPRODUCE_COMPILE = """
@@ -265,7 +267,14 @@ def bare_numba_process() -> float:
 
 
 CACHED_CALL = """
+import sys
 import numba, numpy
+if sys.argv[1:] == ["settle"]:  # as granframe.core.startup does at import
+    import gc
+    from numba.core.registry import cpu_target
+    cpu_target.typing_context.refresh()
+    cpu_target.target_context.refresh()
+    gc.freeze()
 @numba.njit(cache=True)
 def first(a):
     return a[0] + 1.0
@@ -273,9 +282,11 @@ first(numpy.zeros(3))
 """
 
 
-def cached_numba_process(tmp) -> float:
+def cached_numba_process(tmp, settle: bool = False) -> float:
     """Wall seconds of a fresh Python process that imports numba and calls one trivial function from numba's
-    cache (filled by a first, untimed process in ``tmp``): the floor under any cached start of a numba code."""
+    cache (filled by a first, untimed process in ``tmp``): the floor under any cached start of a numba code
+    that leaves Python's collector alone. With ``settle``, numba's registries are loaded and frozen first, as
+    :mod:`granframe.core.startup` does: the floor under a cached start of granframe."""
     module = os.path.join(tmp, "cached_call.py")
     env = child_env(NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
     if not os.path.exists(module):
@@ -283,7 +294,7 @@ def cached_numba_process(tmp) -> float:
             fh.write(CACHED_CALL)
         subprocess.run([sys.executable, module], env=env, check=True)
     w = time.perf_counter()
-    subprocess.run([sys.executable, module], env=env, check=True)
+    subprocess.run([sys.executable, module, *(["settle"] if settle else [])], env=env, check=True)
     return time.perf_counter() - w
 
 
@@ -365,16 +376,18 @@ def markdown(rows, startup, load, path, args, others=None):
         lines += ["", "Paper friction runs: " + "; ".join(f"N = {r['n']}: {r['extra']}" for r in rows
                                                           if r["system"] == "paper friction") + "."]
     if startup:
-        cold, more, warm, imp, registries, floor, study = startup
+        cold, more, warm, imp, build, floor, study = startup
         lines += ["", f"Start-up (fresh processes with Python's bytecode cache on; wall s, CPU s): the paper's "
                       f"composition compiled with empty caches "
                       f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
                       f"composition, the shared kernels cached, {more[0]:.1f} s, {more[1]:.1f} s; a process that loads "
-                      f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` is "
-                      f"{imp:.2f} s and numba's registries, which its first compiled call loads (`numba.np.arraymath`, "
-                      f"whose BLAS check imports `scipy.linalg`), {registries:.2f} s. A fresh process that only "
-                      f"imports numba and exits takes {floor[0]:.2f} s; one that also calls a one-line function "
-                      f"from numba's cache {floor[1]:.2f} s: the floor under any cached start of a numba code. "
+                      f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` "
+                      f"(numba's registries included, which granframe loads at import) is {imp:.2f} s and building "
+                      f"and running the simulation {build:.2f} s; the rest is Python's own start and exit. A fresh "
+                      f"process that only imports numba and exits takes {floor[0]:.2f} s; one that also calls a "
+                      f"one-line function from numba's cache {floor[1]:.2f} s; the same with numba settled first as "
+                      f"granframe settles it (`granframe.core.startup`) {floor[2]:.2f} s: the floor under any cached "
+                      f"start of granframe. "
                       f"`granframe reproduce` compiles the loops of its {study[2]} physics combinations first, "
                       f"cold ones in 2 worker processes at once: with empty caches, in a fresh process, "
                       f"{study[0]:.1f} s wall, {study[1]:.1f} s CPU."]
@@ -400,9 +413,9 @@ def markdown(rows, startup, load, path, args, others=None):
                      f"s wall ({per_loop:.1f} s each, 2 workers) | first: {verdict(cold[0], 10, True)}; one more: "
                      f"{verdict(more[0], 10, True)}; reproduce: {verdict(per_loop, 10, True)} (wall) |")
         lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU (a process that "
-                     f"imports numba and calls one cached function: {floor[1]:.2f} s) | wall "
-                     f"{verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)}; above that floor "
-                     f"{warm[0] - floor[1]:.2f} s |")
+                     f"imports numba, settles it as granframe does and calls one cached function: {floor[2]:.2f} s) "
+                     f"| wall {verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)}; above that floor "
+                     f"{warm[0] - floor[2]:.2f} s |")
     extra = os.path.join(ROOT, "benchmarks", "performance-notes.md")  # the page's prose and profile
     if os.path.exists(extra):
         lines += ["", open(extra).read().strip()]

@@ -18,6 +18,9 @@ from .initial import lattice_state, paper_initial_state, thermalize
 from .direct_start import box_at_density, direct_initial_state
 from .config import ConfigError, load_config
 from .workflow import build as _build  # noqa: F401  (gives Simulation.from_config its builder)
+from .core.startup import settle_numba
+
+settle_numba()  # numba's registries loaded once, and kept out of Python's cyclic collector (granframe.core.startup)
 
 __all__ = [
     "Boundary",

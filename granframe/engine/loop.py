@@ -505,7 +505,6 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             size = P.shape[0]
             for q in range(size):
                 tags[q, CLUSTER] = q
-            physical = False
         elif n_events >= max_events:
             status = MAX_EVENTS
             break
