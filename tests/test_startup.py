@@ -13,6 +13,7 @@ _SCRIPT = textwrap.dedent("""
     import gc, json, sys, weakref
     before = gc.get_freeze_count()
     import granframe as gf
+    registries = "numba.np.arraymath" in sys.modules  # read before any compiled call could load them
 
     class Node:
         pass
@@ -28,14 +29,13 @@ _SCRIPT = textwrap.dedent("""
     del node
     gc.collect()
     print(json.dumps({"before": before, "frozen": frozen, "after_run": gc.get_freeze_count(),
-                      "registries": "numba.np.arraymath" in sys.modules, "cycle_freed": alive() is None}))
+                      "registries": registries, "cycle_freed": alive() is None}))
 """)
 
 
-def test_import_freezes_numba_registries_and_later_objects_are_still_collected(tmp_path):
-    env_cache = {"GRANFRAME_CACHE_DIR": str(tmp_path / "gf"), "NUMBA_CACHE_DIR": str(tmp_path / "nb")}
-    out = subprocess.run([sys.executable, "-c", _SCRIPT], env={**os.environ, **env_cache}, capture_output=True,
-                         text=True, check=True)
+def test_import_freezes_numba_registries_and_later_objects_are_still_collected():
+    # the suite's caches: the check is on the collector, whether the loop is compiled or loaded
+    out = subprocess.run([sys.executable, "-c", _SCRIPT], env=os.environ, capture_output=True, text=True, check=True)
     seen = json.loads(out.stdout.strip().splitlines()[-1])
     assert seen["before"] == 0
     assert seen["registries"]  # numba's registries were loaded by the import, before any compiled call
