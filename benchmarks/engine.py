@@ -267,14 +267,10 @@ def bare_numba_process() -> float:
 
 
 CACHED_CALL = """
-import sys
+import runpy, sys
 import numba, numpy
-if sys.argv[1:] == ["settle"]:  # as granframe.core.startup does at import
-    import gc
-    from numba.core.registry import cpu_target
-    cpu_target.typing_context.refresh()
-    cpu_target.target_context.refresh()
-    gc.freeze()
+if sys.argv[1:]:  # granframe's own settle_numba, run from its file without importing the package
+    runpy.run_path(sys.argv[1])["settle_numba"]()
 @numba.njit(cache=True)
 def first(a):
     return a[0] + 1.0
@@ -282,11 +278,14 @@ first(numpy.zeros(3))
 """
 
 
+STARTUP_MODULE = os.path.join(ROOT, "granframe", "core", "startup.py")
+
+
 def cached_numba_process(tmp, settle: bool = False) -> float:
     """Wall seconds of a fresh Python process that imports numba and calls one trivial function from numba's
     cache (filled by a first, untimed process in ``tmp``): the floor under any cached start of a numba code
-    that leaves Python's collector alone. With ``settle``, numba's registries are loaded and frozen first, as
-    :mod:`granframe.core.startup` does: the floor under a cached start of granframe."""
+    that leaves Python's collector alone. With ``settle``, it first runs granframe's own ``settle_numba`` (from
+    :mod:`granframe.core.startup`, without importing the package): the floor under a cached start of granframe."""
     module = os.path.join(tmp, "cached_call.py")
     env = child_env(NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
     if not os.path.exists(module):
@@ -294,7 +293,7 @@ def cached_numba_process(tmp, settle: bool = False) -> float:
             fh.write(CACHED_CALL)
         subprocess.run([sys.executable, module], env=env, check=True)
     w = time.perf_counter()
-    subprocess.run([sys.executable, module, *(["settle"] if settle else [])], env=env, check=True)
+    subprocess.run([sys.executable, module, *([STARTUP_MODULE] if settle else [])], env=env, check=True)
     return time.perf_counter() - w
 
 
