@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import ast
+import json
 import math
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +16,7 @@ import pytest
 
 import granframe as gf
 from granframe import plugin
-from granframe.engine.compiled import CompiledScheduler, wall_rule_of
+from granframe.engine.compiled import CompiledScheduler
 from granframe.engine.reference import ReferenceScheduler
 from granframe.engine.scheduler import Scheduler
 from granframe.physics.base import CollisionRule, nested, parameter
@@ -187,25 +191,39 @@ def test_a_checkpoint_of_the_other_scheduler_is_refused():
         gf.Simulation(*args).restore(saved)
 
 
-def test_kernels_receive_row_indices_as_int64():
+_INDEX_TYPES = """
+import json
+import granframe as gf
+from granframe.engine.compiled import wall_rule_of
+
+rule, substrate = gf.VelocityDependentRestitution(), gf.RollingKineticFriction()
+walls = gf.Walls((0.05, 0.05), alpha=0.9, beta=-0.85)
+sim = gf.Simulation(gf.lattice_state(30, size=(0.05, 0.05), rms_speed=0.5, seed=2), rule, substrate, walls)
+sim.run(until_rest=True)
+indices = {  # kernel: positions of its index arguments
+    "pair": (rule.kernels()["pair"], (1, 2)), "wall": (wall_rule_of(rule, walls).kernels()["wall"], (1,)),
+    "begin": (substrate.kernels()["begin"], (1,)), "end": (substrate.kernels()["end"], (1, 2)),
+    "wall_time": (walls.kernels()["wall_time"], (1,)), "wall_normal": (walls.kernels()["wall_normal"], (1, 2)),
+}
+print(json.dumps({"events": sim.event_counts,
+                  "types": {name: [[str(signature[k]) for k in positions] for signature in dispatcher.signatures]
+                            for name, (dispatcher, positions) in indices.items()}}))
+"""
+
+
+def test_kernels_receive_row_indices_as_int64(tmp_path):
     """The loop's tables hold int32, but every row, wall and phase index reaches a plug-in kernel as int64.
 
     A kernel that builds a tuple of (i, ...) and (j, ...) needs both of one type, and one type means one
-    compiled version of each kernel.
+    compiled version of each kernel. A kernel's types are known only in a process that compiles the loop
+    calling it (a loop loaded from numba's cache types nothing), so the loop is generated afresh in a
+    child process: its own loop directory, the suite's numba cache for the kernels themselves.
     """
-    from numba import types
-
-    rule, substrate = gf.VelocityDependentRestitution(), gf.RollingKineticFriction()
-    walls = gf.Walls((0.05, 0.05), alpha=0.9, beta=-0.85)
-    sim = gf.Simulation(gf.lattice_state(30, size=(0.05, 0.05), rms_speed=0.5, seed=2), rule, substrate, walls)
-    sim.run(until_rest=True)
-    assert sim.event_counts["pair"] and sim.event_counts["wall"] and sim.event_counts["stop"]
-    indices = {  # kernel: positions of its index arguments
-        rule.kernels()["pair"]: (1, 2), wall_rule_of(rule, walls).kernels()["wall"]: (1,),
-        substrate.kernels()["begin"]: (1,),
-        substrate.kernels()["end"]: (1, 2), walls.kernels()["wall_time"]: (1,), walls.kernels()["wall_normal"]: (1, 2),
-    }
-    for dispatcher, positions in indices.items():
-        assert dispatcher.signatures, dispatcher
-        for signature in dispatcher.signatures:
-            assert all(signature[k] == types.int64 for k in positions), (dispatcher, signature)
+    env = {**os.environ, "GRANFRAME_CACHE_DIR": str(tmp_path / "gf")}
+    out = subprocess.run([sys.executable, "-c", _INDEX_TYPES], env=env, capture_output=True, text=True, check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert seen["events"]["pair"] and seen["events"]["wall"] and seen["events"]["stop"]
+    for name, signatures in seen["types"].items():
+        assert signatures, name  # compiled by this run's loop
+        for types in signatures:
+            assert all(t == "int64" for t in types), (name, types)
