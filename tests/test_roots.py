@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, event, given, settings
+from hypothesis import assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from granframe.core import roots
@@ -143,6 +143,8 @@ def test_quadratic_closed_form(c0, c1, c2, hi):
 @settings(max_examples=400)  # about one in ten has its root inside the window
 @given(st.one_of(st.floats(1e-3, 10.0), st.floats(-1e-3, 0.0)), st.floats(-10.0, 10.0), st.floats(-10.0, 10.0),
        st.floats(0.0, 1.0), st.floats(0.0, 100.0))
+@example(0.0, 1.2280036235446456e-175, -1.3598759966874192e-176, 0.0, 10.0)  # g1² underflows: the root at 9.03
+@example(0.5, 3e200, -2e200, 0.0, 10.0)  # g1² overflows
 def test_quadratic_closed_form_agrees_with_the_bracketed_search(g0, g1, g2, lo, width):
     """A gap of degree ≤ 2 (a wall or a cell face; closed-form roots, as first_contact takes them) against
     the general search's roots (bracketed and refined by Newton steps) on the same pieces, split at the

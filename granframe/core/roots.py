@@ -169,10 +169,16 @@ def quadratic_contact(g0, g1, g2, lo, hi):
                 if g2 == 0.0:
                     r = -g0 / g1
                 else:
-                    sq = math.sqrt(max(g1 * g1 - 4.0 * g2 * g0, 0.0))
-                    q = -0.5 * (g1 + sq) if g1 >= 0.0 else -0.5 * (g1 - sq)
-                    r1 = q / g2
-                    r2 = g0 / q if q != 0.0 else r1
+                    # the coefficients scaled by a power of two near the largest, so that g1² and g2 g0
+                    # neither underflow nor overflow: exact, and the roots are the same numbers
+                    e = math.frexp(max(abs(g0), abs(g1), abs(g2)))[1]
+                    f0 = math.ldexp(g0, -e)
+                    f1 = math.ldexp(g1, -e)
+                    f2 = math.ldexp(g2, -e)
+                    sq = math.sqrt(max(f1 * f1 - 4.0 * f2 * f0, 0.0))
+                    q = -0.5 * (f1 + sq) if f1 >= 0.0 else -0.5 * (f1 - sq)
+                    r1 = q / f2
+                    r2 = f0 / q if q != 0.0 else r1
                     # the piece holds one root: the nearer to it of the two (both can be off by round-off)
                     r = r1 if max(a - r1, r1 - b, 0.0) <= max(a - r2, r2 - b, 0.0) else r2
                 return min(max(r, a), b)
