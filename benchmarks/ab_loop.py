@@ -11,6 +11,12 @@ its range, which is what the notes quote (the machines drift too much for anythi
     git worktree add /tmp/base HEAD~1
     python benchmarks/ab_loop.py . /tmp/base --n 4096 --pairs 9
     python benchmarks/ab_loop.py . /tmp/base --n 1000000 --pairs 3 --events 4000000
+
+``--setup-a`` / ``--setup-b`` run Python statements in that tree's processes before the system is
+built, e.g. one tree against itself with a module constant changed::
+
+    python benchmarks/ab_loop.py . . --n 32768 \
+        --setup-a "import granframe.engine.compiled as c; c.PREFETCH_MIN_SPHERES = 0"
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ CHILD = """
 import sys, time
 sys.path.insert(0, 'benchmarks')
 import engine
+exec(sys.argv[1])
 sim = engine.elastic_disks({n})
 sim.run(max_events=20 * {n})
 counts, wall, cpu = engine.timed(sim, max_events={events})
@@ -33,11 +40,11 @@ print(counts['pair'] / wall, sum(counts.values()))
 """
 
 
-def once(tree: str, caches: str, n: int, events: int, cpu: int) -> tuple[float, int]:
-    """(pair collisions/s, events) of one process running ``tree``'s loop."""
+def once(tree: str, caches: str, n: int, events: int, cpu: int, setup: str = "") -> tuple[float, int]:
+    """(pair collisions/s, events) of one process running ``tree``'s loop (``setup`` run first)."""
     env = dict(os.environ, PYTHONPATH=tree, GRANFRAME_CACHE_DIR=os.path.join(caches, "gf"),
                NUMBA_CACHE_DIR=os.path.join(caches, "nb"), MPLBACKEND="Agg")
-    out = subprocess.run(["taskset", "-c", str(cpu), sys.executable, "-c", CHILD.format(n=n, events=events)],
+    out = subprocess.run(["taskset", "-c", str(cpu), sys.executable, "-c", CHILD.format(n=n, events=events), setup],
                          cwd=tree, env=env, capture_output=True, text=True)
     if out.returncode:
         sys.exit(f"ab_loop: the process of {tree} failed:\n{out.stderr}")
@@ -53,6 +60,8 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=9, help="timed A B pairs")
     ap.add_argument("--events", type=int, help="events in each timed window (default max(4e5, 2 N))")
     ap.add_argument("--cpu", type=int, default=1, help="processor the processes are pinned to")
+    ap.add_argument("--setup-a", default="", help="Python statements run in A's processes before the system is built")
+    ap.add_argument("--setup-b", default="", help="the same for B's processes")
     args = ap.parse_args()
     if args.n < 1 or args.pairs < 1:
         ap.error("--n and --pairs must be at least 1")
@@ -60,12 +69,13 @@ def main() -> None:
     trees = [os.path.abspath(t) for t in (args.a, args.b)]
     with tempfile.TemporaryDirectory() as tmp:
         caches = [os.path.join(tmp, "a"), os.path.join(tmp, "b")]
-        for tree, cache in zip(trees, caches):  # compile both loops, untimed
-            once(tree, cache, args.n, events, args.cpu)
+        setups = (args.setup_a, args.setup_b)
+        for tree, cache, setup in zip(trees, caches, setups):  # compile both loops, untimed
+            once(tree, cache, args.n, events, args.cpu, setup)
         rates, ratios = ([], []), []
         for k in range(args.pairs):
-            ra, ea = once(trees[0], caches[0], args.n, events, args.cpu)
-            rb, eb = once(trees[1], caches[1], args.n, events, args.cpu)
+            ra, ea = once(trees[0], caches[0], args.n, events, args.cpu, setups[0])
+            rb, eb = once(trees[1], caches[1], args.n, events, args.cpu, setups[1])
             rates[0].append(ra)
             rates[1].append(rb)
             ratios.append(ra / rb)

@@ -64,6 +64,7 @@ for name, expr in json.loads(sys.argv[1]).items():
     ir = "".join(sim.scheduler.mod.run.inspect_llvm().values())
     found[name] = sorted(set(re.findall(r"call [^\\n]*@(NRT_(?:incref|decref))\\b", ir)))
     found[name + ":size"] = len(ir)
+    found[name + ":prefetches"] = len(re.findall(r"call void @llvm\\.prefetch", ir))
 print(json.dumps(found))
 """
 
@@ -87,11 +88,22 @@ def test_this_numba_compiles_kernels_without_reference_counting():
     assert NRT_FREE, "numba has no _nrt option any more: see granframe/core/kernel.py"
 
 
-def test_builtin_loops_call_no_reference_counting(tmp_path):
-    found = loops_reference_counting(COMPOSITIONS, tmp_path)
+@pytest.fixture(scope="module")
+def builtin_loops(tmp_path_factory):
+    return loops_reference_counting(COMPOSITIONS, tmp_path_factory.mktemp("builtin"))
+
+
+def test_builtin_loops_call_no_reference_counting(builtin_loops):
     for name in COMPOSITIONS:
-        assert found[name + ":size"] > 10_000, "the loop's LLVM IR was not available (loaded from a cache?)"
-        assert found[name] == [], f"{name}: the event loop calls {found[name]}"
+        assert builtin_loops[name + ":size"] > 10_000, "the loop's LLVM IR was not available (loaded from a cache?)"
+        assert builtin_loops[name] == [], f"{name}: the event loop calls {builtin_loops[name]}"
+
+
+def test_builtin_loops_hold_the_prefetches(builtin_loops):
+    """The hints of granframe.core.prefetch reach the machine code's IR (not folded away): the loop asks
+    for the next event's rows (pred_t, pred_i, P's two lines, tags, cell links) and its partner's."""
+    for name in COMPOSITIONS:
+        assert builtin_loops[name + ":prefetches"] >= 9, f"{name}: {builtin_loops[name + ':prefetches']} prefetches"
 
 
 def test_plugin_and_tutorial_loops_call_no_reference_counting(tmp_path):

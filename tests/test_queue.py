@@ -70,3 +70,26 @@ def test_queue_matches_the_reference_after_every_update(n, data):
             np.testing.assert_array_equal(q[name], ref[name], err_msg=name)
         j, t = queue.earliest(q["block_arg"], q["tree_key"], q["tree_block"])
         assert t == q["key"].min() and q["key"][j] == t
+
+
+@settings(max_examples=150, deadline=None)
+@given(n=st.integers(1, 300), data=st.data())
+def test_runner_up_is_the_earliest_sphere_outside_the_earliest_block(n, data):
+    """queue.runner_up (what the loop prefetches) against the keys themselves: among the spheres of
+    every block but the earliest one, one whose key is the smallest (−1 if all those keys are inf)."""
+    pred_t = np.full((n, 3), INF)
+    pred_t[:, EVENT_TIME] = data.draw(st.lists(times, min_size=n, max_size=n))
+    q = queue.allocate(n)
+    queue.build(q["key"], q["block_min"], q["block_arg"], q["tree_key"], q["tree_block"], pred_t)
+    for _ in range(data.draw(st.integers(0, 20))):  # the queue after updates, not only as built
+        i = data.draw(st.integers(0, n - 1))
+        pred_t[i, EVENT_TIME] = data.draw(times)
+        queue.update(q["key"], q["block_min"], q["block_arg"], q["tree_key"], q["tree_block"], pred_t, i)
+    first, _ = queue.earliest(q["block_arg"], q["tree_key"], q["tree_block"])
+    others = np.array([m for m in range(n) if m // queue.BLOCK != first // queue.BLOCK], dtype=np.int64)
+    r = queue.runner_up(q["block_arg"], q["tree_key"], q["tree_block"])
+    if others.size == 0 or np.all(q["key"][others] == INF):
+        assert r == -1
+    else:
+        assert r // queue.BLOCK != first // queue.BLOCK
+        assert q["key"][r] == q["key"][others].min()

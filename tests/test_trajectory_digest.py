@@ -28,34 +28,37 @@ import numpy as np
 import pytest
 
 import granframe as gf
+from granframe.engine.compiled import PREFETCH_MIN_SPHERES, CompiledScheduler
+from granframe.engine.tables import PREFETCH
 
 DIGESTS = Path(__file__).with_name("data") / "trajectory_digests.json"
 
 
-def _paper_friction():
+def _paper_friction(scheduler="compiled"):
     start = gf.lattice_state(200, size=(0.12, 0.12), radius=0.0025, rms_speed=0.4, seed=3)
     sim = gf.Simulation(start, gf.VelocityDependentRestitution(), gf.RollingKineticFriction(),
-                        gf.Walls((0.12, 0.12), alpha=0.9, beta=-0.85))
+                        gf.Walls((0.12, 0.12), alpha=0.9, beta=-0.85), scheduler=scheduler)
     sim.run(until_rest=True)
     return sim
 
 
-def _elastic_periodic():
+def _elastic_periodic(scheduler="compiled"):
     side = math.sqrt(400 * math.pi * 0.5e-3**2 / 0.3)
     start = gf.lattice_state(400, size=(side, side), radius=0.5e-3, rms_speed=1.0, seed=5)
-    sim = gf.Simulation(start, gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)))
+    sim = gf.Simulation(start, gf.ConstantRestitution(1.0, -1.0), gf.NoSubstrate(), gf.Periodic((side, side)),
+                        scheduler=scheduler)
     sim.run(max_events=30_000)
     return sim
 
 
-def _unequal_rough():
+def _unequal_rough(scheduler="compiled"):
     rng = np.random.default_rng(11)
     n = 120
     radius = rng.uniform(0.0015, 0.0035, n)
     start = gf.lattice_state(n, size=(0.15, 0.15), radius=0.0035, rms_speed=0.5, seed=7)
     state = gf.State(start.positions, start.velocities, radius=radius)
     sim = gf.Simulation(state, gf.ConstantRestitution(0.8, 0.3), gf.RollingFriction(mu_r=0.01),
-                        gf.Walls((0.15, 0.15), alpha=0.7, beta=0.1))
+                        gf.Walls((0.15, 0.15), alpha=0.7, beta=0.1), scheduler=scheduler)
     sim.run(until=1.5)
     return sim
 
@@ -78,6 +81,19 @@ def digest(sim) -> str:
 def test_trajectory_is_bit_identical(case):
     stored = json.loads(DIGESTS.read_text())
     assert digest(CASES[case]()) == stored[case], f"{case}: the trajectory changed (see this file's docstring)"
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_prefetching_changes_no_bit(case):
+    """The loop's prefetches of the next event's rows (by default only in systems of
+    ``PREFETCH_MIN_SPHERES`` or more) leave every trajectory exactly as stored."""
+    stored = json.loads(DIGESTS.read_text())
+    automatic = CompiledScheduler()
+    assert not automatic.prefetches(400) and automatic.prefetches(PREFETCH_MIN_SPHERES)  # the stored runs do not
+    assert not CompiledScheduler(prefetch=False).prefetches(10**6)
+    sim = CASES[case](CompiledScheduler(prefetch=True))
+    assert sim.scheduler.settings_int[PREFETCH] == 1
+    assert digest(sim) == stored[case], f"{case}: prefetching changed the trajectory"
 
 
 def test_digests_do_not_depend_on_numpy_simd_loops():

@@ -19,6 +19,13 @@ INDEX = np.int32
 #: most spheres a compiled scheduler takes (rows and partners are INDEX values)
 MAX_SPHERES = int(np.iinfo(INDEX).max)
 
+#: spheres from which the loop prefetches the next event's rows by default (``CompiledScheduler(prefetch=None)``).
+#: Below it the tables live in the processor's caches and finding the next sphere costs more than the waits it
+#: saves. With the prefetches on at every size, against the loop without them (benchmarks/performance-notes.md):
+#: 0.90 times the pair collisions per second at N = 4096, 0.99 and 1.02 at 16384, 1.25 and 1.05 at 32768,
+#: 1.20 at 65536 and 1.47 at 10⁶.
+PREFETCH_MIN_SPHERES = 32768
+
 #: per-sphere arrays (one row per sphere; permuted together when rows are re-sorted)
 ROW_ARRAYS = ("P", "tags", "tlast", "pred_t", "pred_i", "ids")
 #: the arrays of INDEX values
@@ -90,14 +97,25 @@ class CompiledScheduler(Scheduler):
     ``run(until=…)`` in steps) does not change where, and the trajectory stays the same.
     ``chunk_events`` — events per call into compiled code (Python regains control in between).
     ``cell_factor`` — minimum cell width in diameters (≥ 1).
+    ``prefetch`` — while an event is handled, ask the processor to load the rows of the sphere whose
+    event is next (True or False; None, the default: for ``PREFETCH_MIN_SPHERES`` spheres or more,
+    where the tables no longer fit in the caches). It changes no result, only the speed.
     """
 
-    def __init__(self, resort_every: int | None = None, chunk_events: int = 2_000_000, cell_factor: float = 1.0):
+    def __init__(self, resort_every: int | None = None, chunk_events: int = 2_000_000, cell_factor: float = 1.0,
+                 prefetch: bool | None = None):
         if not cell_factor >= 1.0:
             raise ValueError(f"cell_factor = {cell_factor!r} is out of range: allowed cell_factor ≥ 1 (diameters)")
+        if not (prefetch is None or isinstance(prefetch, bool)):
+            raise ValueError(f"prefetch = {prefetch!r} is out of range: allowed True, False or None (automatic)")
         self.resort_every = resort_every
         self.chunk_events = int(chunk_events)
         self.cell_factor = float(cell_factor)
+        self.prefetch = prefetch
+
+    def prefetches(self, n: int) -> bool:
+        """Whether the loop prefetches the next event's rows in a system of n spheres."""
+        return self.prefetch if self.prefetch is not None else n >= PREFETCH_MIN_SPHERES
 
     # ------------------------------------------------------------------ set-up
     def prepare(self, sim) -> None:
@@ -141,6 +159,7 @@ class CompiledScheduler(Scheduler):
         self.settings_int[T.PREDICT_ALL] = 1  # the loop predicts every sphere at its one prediction site
         self._run_loop()
         self.settings_int[T.PREDICT_ALL] = 0
+        self.settings_int[T.PREFETCH] = int(self.prefetches(n))
         queue.build(self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.pred_t)
 
     # ------------------------------------------------------------------ running

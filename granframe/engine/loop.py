@@ -58,6 +58,7 @@ from granframe.core.layout import (
     X,
     Y,
 )
+from granframe.core.prefetch import prefetch
 from granframe.core.roots import first_contact
 from granframe.engine import cells, queue
 from granframe.engine.clusters import (
@@ -104,6 +105,7 @@ from granframe.engine.tables import (
     PERIODIC,
     PHASE,
     PREDICT_ALL,
+    PREFETCH,
     RAPID,
     SEGMENT_END,
     STATUS,
@@ -484,7 +486,9 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
     anew and their queue keys updated, in order. That single site is where :func:`predict` and the
     queue update are inlined. With ``settings_int[PREDICT_ALL]`` set, the loop instead predicts every
     sphere there, in row order at time ``result[TIME]``, and returns (the set-up after :func:`prepare`;
-    the caller then builds the queue).
+    the caller then builds the queue). With ``settings_int[PREFETCH]`` set, each event first asks the
+    processor to load the rows of the sphere whose event is (nearly always) next, and of its partner
+    (:func:`granframe.engine.queue.runner_up`): no value changes.
     """
     until = settings[STOP_TIME]
     max_events = settings_int[EVENT_BUDGET]
@@ -497,6 +501,8 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
     result_int[COLLAPSE_I] = -1
     result_int[COLLAPSE_J] = -1
     predict_all = settings_int[PREDICT_ALL] != 0
+    prefetch_next = settings_int[PREFETCH] != 0
+    nxt = -1  # the sphere whose rows are prefetched (queue.runner_up)
     while True:
         repredict = True  # predict the changed spheres anew (else only their keys changed)
         physical = True  # an event that can meet a stop condition (not bookkeeping)
@@ -518,6 +524,15 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                 break
             t = tnext
             n_events += 1
+            if prefetch_next:  # the rows the next event reads first, loaded while this one is handled
+                nxt = queue.runner_up(block_arg, tree_key, tree_block)
+                if nxt >= 0:
+                    prefetch(pred_t, nxt, 0)
+                    prefetch(pred_i, nxt, 0)
+                    prefetch(P, nxt, 0)
+                    prefetch(P, nxt, 8)
+                    prefetch(tags, nxt, 0)
+                    prefetch(cell_links, nxt, 0)
             tags[0, CLUSTER] = i
             size = 1
             if pred_t[i, CROSSING_TIME] < pred_t[i, EVENT_TIME]:
@@ -599,6 +614,11 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                 pred_t[i, EVENT_TIME] = INF
                 repredict = False
                 physical = False
+        if prefetch_next and nxt >= 0 and pred_i[nxt, KIND] == PAIR:
+            partner_next = np.int64(pred_i[nxt, PARTNER])  # its row prefetched above, by now in cache
+            prefetch(tags, partner_next, 0)
+            prefetch(P, partner_next, 0)
+            prefetch(P, partner_next, 8)
         for q in range(size):
             k = np.int64(tags[q, CLUSTER])
             if repredict:

@@ -34,6 +34,28 @@ def earliest(block_arg, tree_key, tree_block):
 
 
 @kernel(inline="always")
+def runner_up(block_arg, tree_key, tree_block):
+    """The sphere with the earliest key outside the earliest block, or −1 if all those keys are inf.
+
+    Nearly always the sphere of the event after the earliest one, which the loop prefetches while it
+    handles the earliest (:mod:`granframe.core.prefetch`). The guess misses when the earliest block
+    also holds the second-earliest key (about BLOCK / N of the time) or when the event's own new
+    predictions come first; it decides only what is prefetched. Reads the siblings of the earliest
+    block's leaf on its path up the tree.
+    """
+    node = tree_key.shape[0] // 2 + tree_block[1]
+    best = INF
+    blk = 0
+    while node > 1:
+        sib = node ^ 1
+        if tree_key[sib] < best:
+            best = tree_key[sib]
+            blk = tree_block[sib]
+        node >>= 1
+    return block_arg[blk] if best < INF else -1
+
+
+@kernel(inline="always")
 def _pull_up(tree_key, tree_block, node):
     """Set a tree node to the earlier of its two children."""
     left = 2 * node

@@ -35,9 +35,10 @@ NSETTINGS = 8
 # ``settings_int`` (int64): event budget, stop when all rest (0/1), collapse count, cells per axis,
 # periodic box (0/1), per axis the images of a sphere to look at beyond the nearest (1 where a
 # periodic axis has only 3 cells, so that two images of one sphere lie in neighbouring cells; else 0),
-# and whether the loop is to predict every sphere and return instead (1: the set-up's predictions)
-EVENT_BUDGET, STOP_AT_REST, COLLAPSE_COUNT, NCX, NCY, PERIODIC, IMAGES_X, IMAGES_Y, PREDICT_ALL = range(9)
-NSETTINGS_INT = 9
+# whether the loop is to predict every sphere and return instead (1: the set-up's predictions), and
+# whether it prefetches the rows of the next event's sphere (1 where the tables outgrow the caches)
+EVENT_BUDGET, STOP_AT_REST, COLLAPSE_COUNT, NCX, NCY, PERIODIC, IMAGES_X, IMAGES_Y, PREDICT_ALL, PREFETCH = range(10)
+NSETTINGS_INT = 10
 
 # ``result`` (float64): the time at which the loop stopped (s)
 TIME = 0
