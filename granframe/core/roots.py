@@ -169,12 +169,15 @@ def quadratic_contact(g0, g1, g2, lo, hi):
                 if g2 == 0.0:
                     r = -g0 / g1
                 else:
-                    # the coefficients scaled by a power of two near the largest, so that g1² and g2 g0
-                    # neither underflow nor overflow: exact, and the roots are the same numbers
-                    e = math.frexp(max(abs(g0), abs(g1), abs(g2)))[1]
-                    f0 = math.ldexp(g0, -e)
-                    f1 = math.ldexp(g1, -e)
-                    f2 = math.ldexp(g2, -e)
+                    f0, f1, f2 = g0, g1, g2
+                    m = max(abs(g0), abs(g1), abs(g2))
+                    if not (1e-100 < m < 1e100):
+                        # coefficients this small or large (g1² or g2 g0 could underflow or overflow) are
+                        # scaled by a power of two near the largest: exact, and the roots are the same numbers
+                        e = math.frexp(m)[1]
+                        f0 = math.ldexp(g0, -e)
+                        f1 = math.ldexp(g1, -e)
+                        f2 = math.ldexp(g2, -e)
                     sq = math.sqrt(max(f1 * f1 - 4.0 * f2 * f0, 0.0))
                     q = -0.5 * (f1 + sq) if f1 >= 0.0 else -0.5 * (f1 - sq)
                     r1 = q / f2
