@@ -162,6 +162,25 @@ def test_quadratic_closed_form_agrees_with_the_bracketed_search(g0, g1, g2, lo, 
         assert got == pytest.approx(want, rel=1e-12, abs=1e-15)
 
 
+#: a coefficient of a gap: 0 or of magnitude 1e-20 to 10, so that times 2ᵏ (|k| ≤ 700) it stays a normal float
+_coefficients = st.one_of(st.just(0.0), st.floats(1e-20, 10.0), st.floats(-10.0, -1e-20))
+
+
+@settings(max_examples=300)
+@given(_coefficients, _coefficients, _coefficients, st.floats(0.0, 1.0), st.floats(0.0, 100.0),
+       st.integers(-700, 700))
+@example(0.0, 1.0, -0.11, 0.0, 10.0, -580)  # 2⁻⁵⁸⁰: the squares of the scaled coefficients underflow
+@example(0.5, 3.0, -2.0, 0.0, 10.0, 660)  # 2⁶⁶⁰: they overflow
+def test_roots_of_quadratics_do_not_change_when_the_coefficients_are_scaled(g0, g1, g2, lo, width, k):
+    """q0 + q1 s + q2 s² and the same times 2ᵏ have the same roots: both closed forms (a wall or cell face,
+    quadratic_contact; the derivative's roots that split the general search, _quadratic_roots_in) must
+    give the same numbers for both, however far 2ᵏ takes g1² and g2 g0 out of float64's range."""
+    hi = lo + width
+    f = math.ldexp(1.0, k)
+    assert quadratic_contact(g0 * f, g1 * f, g2 * f, lo, hi) == quadratic_contact(g0, g1, g2, lo, hi)
+    assert roots._quadratic_roots_in(g0 * f, g1 * f, g2 * f, lo, hi) == roots._quadratic_roots_in(g0, g1, g2, lo, hi)
+
+
 @pytest.mark.parametrize("c0", [0.0, -1e-18, -1e-12])
 @pytest.mark.parametrize("shape", ["linear", "quadratic", "quartic"])
 def test_touching_and_approaching_collides_now(c0, shape):

@@ -66,6 +66,18 @@ def bracketed_root(c0, c1, c2, c3, c4, a, b):
     return x
 
 
+@kernel(inline=True)
+def _in_range(q0, q1, q2):
+    """(q0, q1, q2) as given, or, where the largest magnitude is below 1e-100 or above 1e100 (q1² or q2 q0
+    could underflow or overflow), all three scaled by a power of two near it: exact, and the roots of
+    q0 + q1 s + q2 s² are the same numbers."""
+    m = max(abs(q0), abs(q1), abs(q2))
+    if 1e-100 < m < 1e100:
+        return q0, q1, q2
+    e = math.frexp(m)[1]
+    return math.ldexp(q0, -e), math.ldexp(q1, -e), math.ldexp(q2, -e)
+
+
 @kernel
 def _quadratic_roots_in(q0, q1, q2, lo, hi):
     """Real roots of q0 + q1 s + q2 s² strictly inside (lo, hi), sorted; returns (n, r1, r2)."""
@@ -75,6 +87,7 @@ def _quadratic_roots_in(q0, q1, q2, lo, hi):
         if q1 != 0.0:
             r1 = -q0 / q1
     else:
+        q0, q1, q2 = _in_range(q0, q1, q2)
         disc = q1 * q1 - 4.0 * q2 * q0
         if disc < 0.0:
             return 0, INF, INF
@@ -169,15 +182,7 @@ def quadratic_contact(g0, g1, g2, lo, hi):
                 if g2 == 0.0:
                     r = -g0 / g1
                 else:
-                    f0, f1, f2 = g0, g1, g2
-                    m = max(abs(g0), abs(g1), abs(g2))
-                    if not (1e-100 < m < 1e100):
-                        # coefficients this small or large (g1² or g2 g0 could underflow or overflow) are
-                        # scaled by a power of two near the largest: exact, and the roots are the same numbers
-                        e = math.frexp(m)[1]
-                        f0 = math.ldexp(g0, -e)
-                        f1 = math.ldexp(g1, -e)
-                        f2 = math.ldexp(g2, -e)
+                    f0, f1, f2 = _in_range(g0, g1, g2)
                     sq = math.sqrt(max(f1 * f1 - 4.0 * f2 * f0, 0.0))
                     q = -0.5 * (f1 + sq) if f1 >= 0.0 else -0.5 * (f1 - sq)
                     r1 = q / f2
