@@ -83,14 +83,18 @@ def test_trajectory_is_bit_identical(case):
     assert digest(CASES[case]()) == stored[case], f"{case}: the trajectory changed (see this file's docstring)"
 
 
+def test_the_stored_runs_do_not_prefetch():
+    """By default the loop prefetches only in systems of ``PREFETCH_MIN_SPHERES`` or more, so the stored
+    digests are of loops without prefetches, and prefetch=False turns them off at any size."""
+    automatic = CompiledScheduler()
+    assert not automatic.prefetches(400) and automatic.prefetches(PREFETCH_MIN_SPHERES)
+    assert not CompiledScheduler(prefetch=False).prefetches(10**6)
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_prefetching_changes_no_bit(case):
-    """The loop's prefetches of the next event's rows (by default only in systems of
-    ``PREFETCH_MIN_SPHERES`` or more) leave every trajectory exactly as stored."""
+    """The loop's prefetches of the next event's rows leave every trajectory exactly as stored."""
     stored = json.loads(DIGESTS.read_text())
-    automatic = CompiledScheduler()
-    assert not automatic.prefetches(400) and automatic.prefetches(PREFETCH_MIN_SPHERES)  # the stored runs do not
-    assert not CompiledScheduler(prefetch=False).prefetches(10**6)
     sim = CASES[case](CompiledScheduler(prefetch=True))
     assert sim.scheduler.settings_int[PREFETCH] == 1
     assert digest(sim) == stored[case], f"{case}: prefetching changed the trajectory"
