@@ -42,3 +42,52 @@ def test_import_freezes_numba_registries_and_later_objects_are_still_collected()
     assert seen["frozen"] > 10_000  # the modules and the registries (about 1.2e5 objects with numba 0.68)
     assert seen["after_run"] <= seen["frozen"]  # nothing more is frozen by the first compiled calls (some frozen die)
     assert seen["cycle_freed"]  # an object made after the import is collected as before
+
+
+_BLAS_SCRIPT = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    import granframe
+    import numba
+    import numba.np.arraymath as arraymath
+    import numba.np.linalg as linalg
+    seen = {"scipy_linalg_at_import": "scipy.linalg" in sys.modules,
+            "probe_restored": arraymath.ensure_blas is linalg.ensure_blas
+                              and linalg.ensure_blas.__module__ == "numba.np.linalg"
+                              and linalg.ensure_blas.__name__ == "ensure_blas",
+            "have_blas": arraymath._HAVE_BLAS}
+    seen["numba_says"] = arraymath._check_blas()  # numba's own probe, run now: it imports scipy.linalg
+
+    @numba.njit
+    def blas(a, b):
+        return np.dot(a, b), np.convolve(a, b)
+
+    a = np.array([0.5, -1.25, 3.0, 2.0])
+    b = np.array([1.5, 0.25, -2.0, 4.0])
+    dot, conv = blas(a, b)
+    seen["dot"] = [float(dot), float(a @ b)]
+    seen["convolve"] = [conv.tolist(), np.convolve(a, b).tolist()]
+    print(json.dumps(seen))
+""")
+
+
+def test_import_leaves_scipy_linalg_unloaded_and_numba_blas_as_numba_decides():
+    out = subprocess.run([sys.executable, "-c", _BLAS_SCRIPT], env=os.environ, capture_output=True, text=True,
+                         check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert not seen["scipy_linalg_at_import"]
+    assert seen["probe_restored"]  # numba's ensure_blas is back in both of its modules
+    assert seen["have_blas"] == seen["numba_says"] is True  # scipy is a dependency of granframe
+    assert seen["dot"][0] == seen["dot"][1]
+    assert seen["convolve"][0] == seen["convolve"][1]
+
+
+def test_the_blas_probe_is_left_alone_once_numba_has_made_it():
+    import numba.np.linalg as linalg
+
+    from granframe.core.startup import _blas_probe_deferred
+
+    real = linalg.ensure_blas
+    with _blas_probe_deferred():  # granframe is imported: numba.np.arraymath is loaded already
+        assert linalg.ensure_blas is real
+    assert linalg.ensure_blas is real
