@@ -1,9 +1,29 @@
 """Running configs: build (config → State → Simulation), run sessions (output, checkpoints,
-progress, resume), parameter sweeps on Dask."""
+progress, resume), parameter sweeps on Dask.
 
-from .build import build_simulation, build_state, config_of_run
-from .session import EventObserver, RunSession, drive, resume, run
-from .sweep import aggregate, expand, run_sweep
+The names below are loaded from their modules on first use (PEP 562), so that ``import granframe``,
+which needs only :mod:`.build`, does not load h5py, the file lock and Dask's glue as well.
+"""
 
-__all__ = ["EventObserver", "RunSession", "aggregate", "build_simulation", "build_state", "config_of_run", "drive",
-           "expand", "resume", "run", "run_sweep"]
+import importlib
+
+_HOMES = {
+    "build_simulation": "build", "build_state": "build", "config_of_run": "build",
+    "EventObserver": "session", "RunSession": "session", "drive": "session", "resume": "session", "run": "session",
+    "aggregate": "sweep", "expand": "sweep", "run_sweep": "sweep",
+}
+
+__all__ = sorted(_HOMES, key=str.lower)
+
+
+def __getattr__(name):
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{home}", __name__), name)
+    globals()[name] = value  # the next look-up is a plain one
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_HOMES))

@@ -7,7 +7,6 @@ from ..config import ConfigError, RunConfig, load_config, parse_toml
 from ..core.state import State
 from ..direct_start import direct_initial_state
 from ..initial import calibrate_speed, lattice_state, thermalize
-from ..io.h5md import load_state, read_config_text
 from ..simulation import Simulation
 
 
@@ -30,6 +29,8 @@ def build_state(cfg: RunConfig, progress=None) -> State:
     ``particles.initial.calibration`` says)."""
     p, init = cfg.particles, cfg.particles.initial
     if init.kind == "file":
+        from ..io.h5md import load_state  # h5py, loaded only where a file is read
+
         state = load_state(init.path, frame=init.frame)
         if state.n != p.n:
             raise ConfigError(f"particles.n = {p.n} does not match the {state.n} spheres in {init.path!r}")
@@ -61,4 +62,6 @@ Simulation.config_builder = build_simulation  # Simulation.from_config: this lay
 
 def config_of_run(path) -> RunConfig:
     """The :class:`~granframe.config.RunConfig` stored in a run file (an output is a valid input)."""
+    from ..io.h5md import read_config_text  # h5py, loaded only where a file is read
+
     return load_config(parse_toml(read_config_text(path), str(path)))
