@@ -19,12 +19,13 @@ INDEX = np.int32
 #: most spheres a compiled scheduler takes (rows and partners are INDEX values)
 MAX_SPHERES = int(np.iinfo(INDEX).max)
 
-#: spheres from which the loop prefetches the next event's rows by default (``CompiledScheduler(prefetch=None)``).
-#: Below it the tables live in the processor's caches and finding the next sphere costs more than the waits it
-#: saves. With the prefetches on at every size, against the loop without them (benchmarks/performance-notes.md):
-#: 0.90 times the pair collisions per second at N = 4096, 0.99 and 1.02 at 16384, 1.25 and 1.05 at 32768,
-#: 1.20 at 65536 and 1.47 at 10⁶.
-PREFETCH_MIN_SPHERES = 32768
+#: spheres from which the loop prefetches the next event's rows by default (``CompiledScheduler(prefetch=None)``):
+#: 8192 spheres' tables are 1.8 MB, past the processor's L2. Below it finding the next sphere costs more than the
+#: waits it saves. With the prefetches on, against the loop without them (benchmarks/performance-notes.md): elastic
+#: disks 0.90 and 0.96 times the pair collisions per second at N = 4096, 0.99 at 8192, 0.99 and 1.09 at 10⁴, 0.99
+#: and 1.02 at 16384, 1.25 and 1.05 at 32768, 1.20 at 65536, 1.47 at 10⁶; the paper's friction run to rest 1.00
+#: times the events per second at N = 4096, 1.07 and 1.05 at 10⁴.
+PREFETCH_MIN_SPHERES = 8192
 
 #: per-sphere arrays (one row per sphere; permuted together when rows are re-sorted)
 ROW_ARRAYS = ("P", "tags", "tlast", "pred_t", "pred_i", "ids")
