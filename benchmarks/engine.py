@@ -21,6 +21,7 @@ the machine, numba's version and the targets (issue 8), and says which are met::
     python benchmarks/engine.py                                  # everything (~15 min on 2 cores)
     python benchmarks/engine.py --sizes 1024 4096 --friction 500 --no-startup   # a quick look
     python benchmarks/engine.py --markdown docs/performance.md   # regenerate the page
+    python benchmarks/engine.py --notes-only docs/performance.md # only the notes part, figures untouched
 
 The machine is noisy when shared: run it alone, and read wall and CPU time together. The page
 says how many processors other processes kept busy during the run (from ``/proc/stat``).
@@ -415,12 +416,29 @@ def markdown(rows, startup, load, path, args, others=None):
                      f"imports numba, settles it as granframe does and calls one cached function: {floor[2]:.2f} s) "
                      f"| wall {verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)}; above that floor "
                      f"{warm[0] - floor[2]:.2f} s |")
-    extra = os.path.join(ROOT, "benchmarks", "performance-notes.md")  # the page's prose and profile
-    if os.path.exists(extra):
-        lines += ["", open(extra).read().strip()]
     with open(path, "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+        fh.write("\n".join(lines) + "\n\n" + notes_section() + "\n")
     print(f"wrote {path}")
+
+
+NOTES = os.path.join(ROOT, "benchmarks", "performance-notes.md")  #: the page's prose, profiles and comparisons
+NOTES_BEGIN = "<!-- notes: begin -->"
+NOTES_END = "<!-- notes: end -->"
+
+
+def notes_section() -> str:
+    """benchmarks/performance-notes.md between the page's notes markers, with the commit it was read at."""
+    body = open(NOTES).read().strip() if os.path.exists(NOTES) else ""
+    return (f"{NOTES_BEGIN}\n*Below: `benchmarks/performance-notes.md` at commit `{commit()}`.*\n\n{body}\n"
+            f"{NOTES_END}")
+
+
+def refresh_notes(path):
+    """Put the notes as they are now into the page at ``path`` and leave its measured part as it was."""
+    page = open(path).read()
+    if NOTES_BEGIN not in page:
+        sys.exit(f"{path} has no notes markers ({NOTES_BEGIN}): regenerate it with --markdown")
+    replace_section(path, notes_section(), NOTES_BEGIN, NOTES_END)
 
 
 def replace_section(path, text, begin, end):
@@ -455,7 +473,13 @@ def main():
     ap.add_argument("--cell-n", type=int, default=4096, help="N of the cell-width runs")
     ap.add_argument("--no-startup", action="store_true", help="skip the start-up measurement")
     ap.add_argument("--markdown", help="write the page (e.g. docs/performance.md)")
+    ap.add_argument("--notes-only", metavar="PAGE",
+                    help="measure nothing: put benchmarks/performance-notes.md as it is now into PAGE, a page this "
+                         "script wrote, and leave its figures as they were")
     args = ap.parse_args()
+    if args.notes_only:
+        refresh_notes(args.notes_only)
+        return
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"{machine()}; commit {commit()}; load {load}")
     start, t0 = (busy_jiffies(), own_cpu()), time.perf_counter()
