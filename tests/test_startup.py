@@ -1,4 +1,5 @@
-"""Importing granframe loads numba's registries and freezes the collector's view once, and only then.
+"""Importing granframe loads numba's registries and freezes the collector's view once, and only then; it
+leaves out what no simulation needs (scipy.linalg, h5py, the run sessions and sweeps).
 
 Each check runs in a fresh Python process, whose collector has not been touched by another test.
 """
@@ -48,10 +49,12 @@ _BLAS_SCRIPT = textwrap.dedent("""
     import json, sys
     import numpy as np
     import granframe
+    unloaded = [m for m in ("scipy.linalg", "h5py", "filelock", "granframe.io.h5md", "granframe.workflow.session",
+                            "granframe.workflow.sweep") if m not in sys.modules]
     import numba
     import numba.np.arraymath as arraymath
     import numba.np.linalg as linalg
-    seen = {"scipy_linalg_at_import": "scipy.linalg" in sys.modules,
+    seen = {"unloaded_at_import": unloaded,
             "probe_restored": arraymath.ensure_blas is linalg.ensure_blas
                               and linalg.ensure_blas.__module__ == "numba.np.linalg"
                               and linalg.ensure_blas.__name__ == "ensure_blas",
@@ -71,11 +74,13 @@ _BLAS_SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_import_leaves_scipy_linalg_unloaded_and_numba_blas_as_numba_decides():
+def test_import_leaves_what_no_simulation_needs_unloaded_and_numba_blas_as_numba_decides():
     out = subprocess.run([sys.executable, "-c", _BLAS_SCRIPT], env=os.environ, capture_output=True, text=True,
                          check=True)
     seen = json.loads(out.stdout.strip().splitlines()[-1])
-    assert not seen["scipy_linalg_at_import"]
+    # numba's BLAS probe answered without scipy.linalg; of the workflow only build (no files, no lock, no sweep)
+    assert seen["unloaded_at_import"] == ["scipy.linalg", "h5py", "filelock", "granframe.io.h5md",
+                                          "granframe.workflow.session", "granframe.workflow.sweep"]
     assert seen["probe_restored"]  # numba's ensure_blas is back in both of its modules
     assert seen["have_blas"] == seen["numba_says"] is True  # scipy is a dependency of granframe
     assert seen["dot"][0] == seen["dot"][1]
