@@ -93,8 +93,13 @@ def test_quartic_from_known_roots(cr, lo, width):
         assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
 
 
+def coefficients(smallest):
+    """A polynomial coefficient: 0, or of magnitude ``smallest`` to 10, of either sign."""
+    return st.one_of(st.just(0.0), st.floats(smallest, 10.0), st.floats(-10.0, -smallest))
+
+
 # coefficients are 0 or of order one (tiny ones have their own test below)
-coef = st.one_of(st.just(0.0), st.floats(1e-3, 10.0), st.floats(-10.0, -1e-3))
+coef = coefficients(1e-3)
 
 
 @given(st.tuples(st.floats(1e-3, 10.0), coef, coef, coef, coef), st.floats(0.0, 10.0))
@@ -163,7 +168,7 @@ def test_quadratic_closed_form_agrees_with_the_bracketed_search(g0, g1, g2, lo, 
 
 
 #: a coefficient of a gap: 0 or of magnitude 1e-20 to 10, so that times 2ᵏ (|k| ≤ 700) it stays a normal float
-_coefficients = st.one_of(st.just(0.0), st.floats(1e-20, 10.0), st.floats(-10.0, -1e-20))
+_coefficients = coefficients(1e-20)
 
 
 @settings(max_examples=300)
