@@ -16,7 +16,13 @@ in ``tags[:, CLUSTER]`` and ``tags[:, IN_CLUSTER]``).
 
 Each sphere holds one prediction, its earliest interaction, plus its next cell crossing. A pair
 prediction records the partner's trajectory counter and is discarded on popping if the partner
-has moved on since: a pair's earliest contact is always held by whichever sphere was predicted last.
+has moved on since: a pair's earliest contact is always held by whichever sphere was predicted last,
+unless it comes after the partner's own next event (a collision, a wall, a segment end, never a
+cell crossing). That event predicts the partner anew, which finds the contact again if it still
+happens, so the sphere leaves the pair to the partner and holds no prediction bound to go stale.
+A partner not yet predicted anew in the same step (a later member of the event's cluster, a later
+row of the set-up) may still show an older event time; its own prediction, next, then checks this
+sphere's new one, so one of the two holds the pair or is predicted anew before it.
 
 Contact clusters. A pair that the collision rule leaves moving as one (one velocity and one a ω:
 a sustained contact) takes with it the spheres touching it that approach it, are pressed against
@@ -273,7 +279,9 @@ def scan_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings
                 tij = image_pair_time(P, pred_t, settings, settings_int, bnd_params, mi, j, t, best - t)
             else:
                 tij = pair_time(P, pred_t, bnd_params, mi, j, t, 0.0, 0.0, best - t)
-            if tij < best:
+            # a pair whose contact comes after the partner's own next event is left to the partner:
+            # that event predicts the partner anew (whatever it is), which finds this pair again
+            if tij < best and not (tij > pred_t[j, EVENT_TIME]):
                 best = tij
                 pred_i[i, KIND] = PAIR
                 pred_i[i, PARTNER] = j
