@@ -112,3 +112,36 @@ def test_flow_onset_pools_the_extra_seeds_of_the_main_system():
     onsets = np.array([0.3] * 5 + [0.5] * 15)
     assert m.value == pytest.approx(onsets.mean(), abs=0.011) and m.spread == pytest.approx(onsets.std(), abs=0.011)
     assert "20 seeds" in m.text
+
+
+def _coincidence_runs(rate, n_slip_peak):
+    """Five seeds of the main system (walls, N = 500) whose energy per unit mass falls at the given rate
+    −d⟨e⟩/dt = rate(t) (m²/s³) and whose n_slip peaks (485 of 500) at ``n_slip_peak`` (s), n_roll = N − n_slip."""
+    t = np.concatenate(([0.0], np.logspace(-4, 0.3, 400)))
+    fine = np.linspace(1e-9, t[-1], 200_001)
+    r = rate(fine)
+    e = 1.0 - np.interp(t, fine, np.concatenate(([0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(fine)))))
+    slip = 485.0 * np.exp(-(np.log(np.maximum(t, 1e-12) / n_slip_peak) / 1.5) ** 2)
+    return [{"name": "walls_friction", "tag": 500, "seed": s, "reason": "all_rest", "time": t[-1], "n": 500,
+             "mass": 1.0, "times": t, "series": {"E_tot": 500.0 * e, "n_slip": slip, "n_roll": 500.0 - slip}}
+            for s in range(1, 6)]
+
+
+def test_coincidence_of_the_dissipation_and_slip_peaks_is_judged_on_the_top_of_the_rate():
+    """C3: the n_slip peak must lie where −dE/dt is within 20 % of its maximum. Where the highest sample of
+    the rate's top falls does not decide it: below, that sample lies inside the slip window (about
+    0.015–0.17 s) at 0.02 s, but the rate at the n_slip peak (0.05 s) is only a third of its top."""
+    claim = next(c for c in C.CLAIMS if c.id == "C3")
+
+    def measure(rate, peak):
+        return claim.measure(M.Context(runs.FULL, _coincidence_runs(rate, peak), [], []), claim)
+
+    together = measure(lambda t: 10.0 * np.exp(-(np.log(t / 0.05) / 0.5) ** 2), 0.05)
+    assert together.holds and together.value == pytest.approx(1.0, rel=0.3)
+    early = measure(lambda t: 10.0 / (1.0 + (t / 0.04) ** 4) * (1.0 + 0.1 * np.exp(-(np.log(t / 0.02) / 0.3) ** 2)),
+                    0.05)
+    t_max = float(re.search(r"−d⟨e⟩/dt at t = ([0-9.e-]+) s", early.text).group(1))
+    window = [float(x) for x in re.search(r"window n_slip > n_roll \[([0-9.e-]+), ([0-9.e-]+)\]", early.text).groups()]
+    assert window[0] <= t_max <= window[1]  # the highest sample inside the slip window ...
+    at_peak = float(re.search(r"at the n_slip peak ([0-9.]+) of it", early.text).group(1))
+    assert at_peak < 0.5 and not early.holds  # ... yet the slip peak is far below the rate's top

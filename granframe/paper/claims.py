@@ -105,7 +105,7 @@ CLAIMS = (
     Claim("C2", "8, 10", "n_slip is largest at t ≈ {paper} {unit}.", M.slip_peak_time, "within a factor 2",
           0.06, "s", TEXT_TIME),
     Claim("C3", "11, 8", "The maximum of −dE/dt coincides with the maximum of n_slip (ratio of the two times "
-          "{paper}).", M.rate_peak_at_slip_peak, "the maximum of −dE/dt lies in the window n_slip > n_roll",
+          "{paper}).", M.rate_peak_at_slip_peak, "at the n_slip peak −dE/dt is within 20 % of its maximum",
           1.0, "", COINCIDE),
     Claim("C4", "8, 10", "The slip-dominated window n_slip > n_roll lasts up to t = {paper} {unit}; later almost all "
           "moving spheres roll.", M.slip_window_end, "a window n_slip > n_roll in every seed, and n_roll/n_move ≥ 0.9 "
