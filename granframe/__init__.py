@@ -6,6 +6,8 @@ substrate model and a boundary — and run it. All quantities are SI (m, s, kg, 
 
 __version__ = "0.1.0"
 
+import importlib
+
 from .core.errors import InelasticCollapseError
 from .physics.boundary import Periodic, Walls
 from .physics.collision import ConstantRestitution, VelocityDependentRestitution
@@ -16,11 +18,36 @@ from .engine.scheduler import Scheduler
 from .physics.base import Boundary, CollisionRule, SubstrateModel
 from .initial import lattice_state, paper_initial_state, thermalize
 from .direct_start import box_at_density, direct_initial_state
-from .config import ConfigError, load_config
-from .workflow import build as _build  # noqa: F401  (gives Simulation.from_config its builder)
 from .core.startup import settle_numba
 
 settle_numba()  # numba's registries loaded once, and kept out of Python's cyclic collector (granframe.core.startup)
+
+# Configurations (granframe.config, with cattrs and the TOML reader) and the workflow that reads them load
+# on first use: a simulation composed in Python needs neither, and they were about 5 % of a cached start.
+_FROM_CONFIG = {"ConfigError": "config", "load_config": "config"}
+_SUBPACKAGES = ("config", "workflow")
+
+
+def _build_from_config(config, state=None):
+    """:meth:`Simulation.from_config` until :mod:`granframe.workflow.build` is imported (which installs its own)."""
+    from .workflow.build import build_simulation
+
+    return build_simulation(config, state)
+
+
+Simulation.config_builder = _build_from_config
+
+
+def __getattr__(name):
+    if name in _FROM_CONFIG:
+        return getattr(importlib.import_module(f".{_FROM_CONFIG[name]}", __name__), name)
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_FROM_CONFIG) | set(_SUBPACKAGES))
 
 __all__ = [
     "Boundary",

@@ -50,7 +50,8 @@ _BLAS_SCRIPT = textwrap.dedent("""
     import numpy as np
     import granframe
     unloaded = [m for m in ("scipy.linalg", "h5py", "filelock", "granframe.io.h5md", "granframe.workflow.session",
-                            "granframe.workflow.sweep") if m not in sys.modules]
+                            "granframe.workflow.sweep", "granframe.workflow.build", "granframe.config", "cattrs")
+                if m not in sys.modules]
     import numba
     import numba.np.arraymath as arraymath
     import numba.np.linalg as linalg
@@ -78,9 +79,11 @@ def test_import_leaves_what_no_simulation_needs_unloaded_and_numba_blas_as_numba
     out = subprocess.run([sys.executable, "-c", _BLAS_SCRIPT], env=os.environ, capture_output=True, text=True,
                          check=True)
     seen = json.loads(out.stdout.strip().splitlines()[-1])
-    # numba's BLAS probe answered without scipy.linalg; of the workflow only build (no files, no lock, no sweep)
+    # numba's BLAS probe answered without scipy.linalg; no workflow (no files, no lock, no sweep) and no
+    # configurations (no cattrs) until first used
     assert seen["unloaded_at_import"] == ["scipy.linalg", "h5py", "filelock", "granframe.io.h5md",
-                                          "granframe.workflow.session", "granframe.workflow.sweep"]
+                                          "granframe.workflow.session", "granframe.workflow.sweep",
+                                          "granframe.workflow.build", "granframe.config", "cattrs"]
     assert seen["probe_restored"]  # numba's ensure_blas is back in both of its modules
     assert seen["have_blas"] == seen["numba_says"] is True  # scipy is a dependency of granframe
     assert seen["dot"][0] == seen["dot"][1]
@@ -96,3 +99,24 @@ def test_the_blas_probe_is_left_alone_once_numba_has_made_it():
     with _blas_probe_deferred():  # granframe is imported: numba.np.arraymath is loaded already
         assert linalg.ensure_blas is real
     assert linalg.ensure_blas is real
+
+
+def test_configurations_load_on_first_use():
+    """``granframe.ConfigError``, ``load_config`` and ``Simulation.from_config`` work after a plain import, and
+    the builder installed by the workflow replaces the stand-in that loads it."""
+    script = textwrap.dedent("""
+        import json, sys
+        import granframe as gf
+        before = "granframe.config" in sys.modules
+        sim = gf.Simulation.from_config({"particles": {"n": 12, "initial": {"kind": "lattice"}},
+                                         "boundary": {"type": "walls", "size": [0.04, 0.04]}})
+        from granframe.workflow.build import build_simulation
+        from granframe import ConfigError
+        print(json.dumps({"before": before, "n": sim.state.n,
+                          "installed": gf.Simulation.config_builder is build_simulation,
+                          "error": ConfigError is gf.config.ConfigError,
+                          "load": gf.load_config is gf.config.load_config}))
+    """)
+    out = subprocess.run([sys.executable, "-c", script], env=os.environ, capture_output=True, text=True, check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert seen == {"before": False, "n": 12, "installed": True, "error": True, "load": True}
