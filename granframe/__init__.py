@@ -6,8 +6,7 @@ substrate model and a boundary — and run it. All quantities are SI (m, s, kg, 
 
 __version__ = "0.1.0"
 
-import importlib
-
+from ._lazy import lazy_names as _lazy_names
 from .core.errors import InelasticCollapseError
 from .physics.boundary import Periodic, Walls
 from .physics.collision import ConstantRestitution, VelocityDependentRestitution
@@ -24,8 +23,8 @@ settle_numba()  # numba's registries loaded once, and kept out of Python's cycli
 
 # Configurations (granframe.config, with cattrs and the TOML reader) and the workflow that reads them load
 # on first use: a simulation composed in Python needs neither, and they were about 5 % of a cached start.
-_FROM_CONFIG = {"ConfigError": "config", "load_config": "config"}
-_SUBPACKAGES = ("config", "workflow")
+__getattr__, __dir__ = _lazy_names(__name__, {"ConfigError": "config", "load_config": "config", "config": "config",
+                                              "workflow": "workflow"})
 
 
 def _build_from_config(config, state=None):
@@ -36,18 +35,6 @@ def _build_from_config(config, state=None):
 
 
 Simulation.config_builder = _build_from_config
-
-
-def __getattr__(name):
-    if name in _FROM_CONFIG:
-        return getattr(importlib.import_module(f".{_FROM_CONFIG[name]}", __name__), name)
-    if name in _SUBPACKAGES:
-        return importlib.import_module(f".{name}", __name__)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_FROM_CONFIG) | set(_SUBPACKAGES))
 
 __all__ = [
     "Boundary",

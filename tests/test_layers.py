@@ -14,7 +14,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "granframe"
 LAYERS = [
-    ("core",),
+    ("core", "_lazy"),  # _lazy: the lazy-name helper of package facades; imports nothing of granframe
     ("physics",),
     ("engine",),
     ("simulation", "initial", "direct_start", "plugin"),
