@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+from scipy import integrate
 
 from granframe import analysis as an
 from granframe.paper import claims as C
@@ -119,8 +120,7 @@ def _coincidence_runs(rate, n_slip_peak):
     −d⟨e⟩/dt = rate(t) (m²/s³) and whose n_slip peaks (485 of 500) at ``n_slip_peak`` (s), n_roll = N − n_slip."""
     t = np.concatenate(([0.0], np.logspace(-4, 0.3, 400)))
     fine = np.linspace(1e-9, t[-1], 200_001)
-    r = rate(fine)
-    e = 1.0 - np.interp(t, fine, np.concatenate(([0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(fine)))))
+    e = 1.0 - np.interp(t, fine, integrate.cumulative_trapezoid(rate(fine), fine, initial=0.0))
     slip = 485.0 * np.exp(-(np.log(np.maximum(t, 1e-12) / n_slip_peak) / 1.5) ** 2)
     return [{"name": "walls_friction", "tag": 500, "seed": s, "reason": "all_rest", "time": t[-1], "n": 500,
              "mass": 1.0, "times": t, "series": {"E_tot": 500.0 * e, "n_slip": slip, "n_roll": 500.0 - slip}}
