@@ -182,7 +182,9 @@ else:  # another composition: what one more costs once the shared kernels are ca
     physics = gf.ConstantRestitution(0.9, -0.5), gf.RollingFriction()
 sim = gf.Simulation(st, *physics, gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
 sim.run(max_events=100)
-print(t1 - t0, time.perf_counter() - t1)
+print(t1 - t0, time.perf_counter() - t1, flush=True)
+from granframe.engine import ahead
+ahead.collect(wait=True)  # a compile helper's time counts in this process's wall and CPU time
 """
 
 
@@ -379,8 +381,10 @@ def markdown(rows, startup, load, path, args, others=None):
         cold, more, warm, imp, build, floor, study = startup
         lines += ["", f"Start-up (fresh processes with Python's bytecode cache on; wall s, CPU s): the paper's "
                       f"composition compiled with empty caches "
-                      f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included); one more "
-                      f"composition, the shared kernels cached, {more[0]:.1f} s, {more[1]:.1f} s; a process that loads "
+                      f"{cold[0]:.1f} s, {cold[1]:.1f} s (the kernels every loop shares included; a compile helper "
+                      f"process, `granframe.engine.ahead`, compiles part of them beside it, and the CPU time is "
+                      f"both processes'); one more composition, the shared kernels cached, {more[0]:.1f} s, "
+                      f"{more[1]:.1f} s; a process that loads "
                       f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` "
                       f"(numba's registries included, which granframe loads at import) is {imp:.2f} s and building "
                       f"and running the simulation {build:.2f} s; the rest is Python's own start and exit. A fresh "

@@ -148,6 +148,7 @@ class Simulation:
 
     # ------------------------------------------------------------------ state
     def _set_state(self, state: State, time: float) -> None:
+        self.scheduler.compile_ahead(self)  # on a cold cache, compiling starts while the state is checked
         self.boundary.check_inside(state.positions, state.radius)
         check_overlaps(state, self.boundary)
         self.time = time

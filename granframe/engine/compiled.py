@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
+
+import numba
 import numpy as np
 
 from ..core import layout as L
-from . import cells, motion, queue
+from ..core import roots
+from . import ahead, cells, motion, queue
 from . import tables as T
 from .codegen import loop_module
 from .scheduler import Scheduler
@@ -21,11 +25,11 @@ MAX_SPHERES = int(np.iinfo(INDEX).max)
 
 #: spheres from which the loop prefetches the next event's rows by default (``CompiledScheduler(prefetch=None)``):
 #: 8192 spheres' tables are 1.8 MB, past the processor's L2. Below it finding the next sphere costs more than the
-#: waits it saves. With the prefetches on, against the loop without them (benchmarks/performance-notes.md): elastic
-#: disks 0.90 and 0.96 times the pair collisions per second at N = 4096, 0.99 at 8192, 0.99 and 1.09 at 10⁴, 0.99
-#: and 1.02 at 16384, 1.25 and 1.05 at 32768, 1.20 at 65536, 1.47 at 10⁶; the paper's friction run to rest 1.00
-#: times the events per second at N = 4096, 1.07 and 1.05 at 10⁴.
+#: waits it saves (measured per size in benchmarks/performance-notes.md, "The next event's rows, prefetched").
 PREFETCH_MIN_SPHERES = 8192
+
+#: loops (module names) for which this process started a compile helper
+_AHEAD_STARTED: set[str] = set()
 
 #: per-sphere arrays (one row per sphere; permuted together when rows are re-sorted)
 ROW_ARRAYS = ("P", "tags", "tlast", "pred_t", "pred_i", "ids")
@@ -89,6 +93,45 @@ def parameter_arrays(collision, substrate, boundary) -> tuple[np.ndarray, ...]:
     return tuple(np.ascontiguousarray(s.params(), dtype=np.float64) for s in rules)
 
 
+def ahead_plan(mod) -> list:
+    """The kernels of loop module ``mod`` that a compile helper takes (:mod:`granframe.engine.ahead`), in its order.
+
+    Pairs of a dispatcher and its argument types, as the loop passes them: the scheduler's arrays
+    (C-contiguous), int64 rows and float64 times (s) and directions. First two kernels this process
+    reaches only after a long stretch of other work (the contact-time roots, inside the cell scan;
+    the next cell crossing), then the rest of ``run``'s callees from its far end backwards (the
+    order in which this process reaches them, reversed), the Python-called queue build and snapshot
+    first. ``tests/test_ahead.py`` checks that each is a signature the loop compiles.
+    """
+    f8, i8 = numba.float64, numba.int64
+    F1, F2, I1 = numba.float64[::1], numba.float64[:, ::1], numba.int64[::1]
+    X1, X2 = numba.from_dtype(INDEX)[::1], numba.from_dtype(INDEX)[:, ::1]
+    # P, tags, cell_head, cell_links, pred_t, pred_i; the queue's key, block_min, block_arg, tree_key, tree_block
+    P, tags, head, links, pred_t, pred_i = F2, X2, X1, X2, F2, X2
+    queue_args = (F1, F1, I1, F1, I1, pred_t)
+    settings, settings_int, params, ledger, nphase, tlast = F1, I1, F1, F1, I1, F1
+    return [
+        (roots.first_contact, (f8,) * 7),
+        (cells.predict_crossing, (P, tags, pred_t, pred_i, settings, settings_int, i8, f8)),
+        (motion.snapshot.python_entry, (P, tags, ledger, f8, F2, F1)),
+        (queue.build.python_entry, queue_args),
+        (queue.update, (*queue_args, i8)),
+        (mod.boundary_wall_time, (P, i8, f8, f8, params)),
+        (mod.substrate_end, (P, i8, i8, params)),
+        (mod.unresolved_wall_bounce, (P, i8, f8, f8, f8)),
+        (mod.wallrule_wall, (P, i8, f8, f8, f8, tlast, params)),
+        (mod.boundary_wall_normal, (P, i8, i8, params)),
+        (mod.collided, (tags, tlast, settings, settings_int, i8, f8)),
+        (mod.release_cluster, (tags, i8)),
+        (mod.grow_cluster, (P, tags, head, links, pred_t, ledger, nphase, settings_int, params, params, i8, f8, i8)),
+        (mod.predict, (P, tags, head, links, pred_t, pred_i, settings, settings_int, params, i8, f8)),
+        (mod.moving_as_one, (P, i8, i8)),
+        (mod.unresolved_pair_bounce, (P, i8, i8, f8, f8, f8)),
+        (mod.collision_pair, (P, i8, i8, f8, f8, f8, tlast, params)),
+        (mod.advance, (P, tags, ledger, i8, f8)),
+    ]
+
+
 class CompiledScheduler(Scheduler):
     """Event-driven scheduler compiled with numba.
 
@@ -119,6 +162,16 @@ class CompiledScheduler(Scheduler):
         return self.prefetch if self.prefetch is not None else n >= PREFETCH_MIN_SPHERES
 
     # ------------------------------------------------------------------ set-up
+    def compile_ahead(self, sim) -> None:
+        """On a cold cache, start a helper process compiling the far end of the loop's kernels
+        (:mod:`granframe.engine.ahead`) while this process goes on (and compiles the rest)."""
+        with warnings.catch_warnings():  # prepare warns about the kernels, once, as before
+            warnings.simplefilter("ignore")
+            mod = loop_module(kernel_map(sim.collision, sim.substrate, sim.boundary))
+        if mod.__name__ not in _AHEAD_STARTED and not ahead.cached_on_disk(mod.run):
+            _AHEAD_STARTED.add(mod.__name__)
+            ahead.start(ahead_plan(mod))
+
     def prepare(self, sim) -> None:
         table = sim._initial_table
         n = table.shape[0]
@@ -162,6 +215,7 @@ class CompiledScheduler(Scheduler):
         self.settings_int[T.PREDICT_ALL] = 0
         self.settings_int[T.PREFETCH] = int(self.prefetches(n))
         queue.build(self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.pred_t)
+        ahead.collect()  # the exit status of a compile helper that has finished (none is waited for)
 
     # ------------------------------------------------------------------ running
     def advance(self, sim, until, max_events, stop_energy, stop_at_rest=False):

@@ -25,6 +25,9 @@ NAMES = ("until", "max_events", "all_rest", "energy", "collapse")
 class Scheduler(abc.ABC):
     """Drives the strategies: predicts events, pops the earliest, applies it, re-predicts."""
 
+    def compile_ahead(self, sim) -> None:
+        """Start, in the background, what :meth:`prepare` will need for ``sim`` (called first; by default nothing)."""
+
     @abc.abstractmethod
     def prepare(self, sim) -> None:
         """Start from ``sim._initial_table`` at ``sim.time``: begin every segment, predict every event."""

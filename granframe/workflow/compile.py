@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 
+from ..engine import ahead
 from ..engine.compiled import kernel_map
 from ..engine.codegen import loop_module
 from ..simulation import Simulation
@@ -27,6 +28,7 @@ def _compile(composition) -> None:
 
 
 def _compile_pending(k: int) -> None:
+    ahead.disabled = True  # the workers keep the processors busy already: no compile helpers of their own
     _compile(_PENDING[k])
 
 
