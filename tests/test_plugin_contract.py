@@ -217,9 +217,10 @@ def test_kernels_receive_row_indices_as_int64(tmp_path):
     A kernel that builds a tuple of (i, ...) and (j, ...) needs both of one type, and one type means one
     compiled version of each kernel. A kernel's types are known only in a process that compiles the loop
     calling it (a loop loaded from numba's cache types nothing), so the loop is generated afresh in a
-    child process: its own loop directory, the suite's numba cache for the kernels themselves.
+    child process: its own loop directory, the suite's numba cache for the kernels themselves, and no
+    compile helper (granframe.engine.ahead), which would type some of the kernels in a process of its own.
     """
-    env = {**os.environ, "GRANFRAME_CACHE_DIR": str(tmp_path / "gf")}
+    env = {**os.environ, "GRANFRAME_CACHE_DIR": str(tmp_path / "gf"), "GRANFRAME_COMPILE_HELPER": "0"}
     out = subprocess.run([sys.executable, "-c", _INDEX_TYPES], env=env, capture_output=True, text=True, check=True)
     seen = json.loads(out.stdout.strip().splitlines()[-1])
     assert seen["events"]["pair"] and seen["events"]["wall"] and seen["events"]["stop"]
