@@ -97,11 +97,14 @@ def ahead_plan(mod) -> list:
     """The kernels of loop module ``mod`` that a compile helper takes (:mod:`granframe.engine.ahead`), in its order.
 
     Pairs of a dispatcher and its argument types, as the loop passes them: the scheduler's arrays
-    (C-contiguous), int64 rows and float64 times (s) and directions. First two kernels this process
+    (C-contiguous), int64 rows and float64 times (s) and directions. First the kernels this process
     reaches only after a long stretch of other work (the contact-time roots, inside the cell scan;
-    the next cell crossing), then the rest of ``run``'s callees from its far end backwards (the
-    order in which this process reaches them, reversed), the Python-called queue build and snapshot
-    first. ``tests/test_ahead.py`` checks that each is a signature the loop compiles.
+    the next cell crossing; the contact cluster, after the pair rule), then the rest of ``run``'s
+    callees from its far end backwards (the order in which this process reaches them, reversed;
+    the full prediction once this process has compiled the cell scan it shares with the crossing),
+    last the queue build and the snapshot, which Python calls after ``run``. The order comes from
+    traces of both processes' compiles (benchmarks/performance-notes.md, "Cold compiles in two
+    processes"). ``tests/test_ahead.py`` checks that each is a signature the loop compiles.
     """
     f8, i8 = numba.float64, numba.int64
     F1, F2, I1 = numba.float64[::1], numba.float64[:, ::1], numba.int64[::1]
@@ -113,22 +116,22 @@ def ahead_plan(mod) -> list:
     return [
         (roots.first_contact, (f8,) * 7),
         (cells.predict_crossing, (P, tags, pred_t, pred_i, settings, settings_int, i8, f8)),
-        (motion.snapshot.python_entry, (P, tags, ledger, f8, F2, F1)),
-        (queue.build.python_entry, queue_args),
+        (mod.grow_cluster, (P, tags, head, links, pred_t, ledger, nphase, settings_int, params, params, i8, f8, i8)),
         (queue.update, (*queue_args, i8)),
         (mod.boundary_wall_time, (P, i8, f8, f8, params)),
+        (mod.predict, (P, tags, head, links, pred_t, pred_i, settings, settings_int, params, i8, f8)),
         (mod.substrate_end, (P, i8, i8, params)),
         (mod.unresolved_wall_bounce, (P, i8, f8, f8, f8)),
         (mod.wallrule_wall, (P, i8, f8, f8, f8, tlast, params)),
         (mod.boundary_wall_normal, (P, i8, i8, params)),
         (mod.collided, (tags, tlast, settings, settings_int, i8, f8)),
         (mod.release_cluster, (tags, i8)),
-        (mod.grow_cluster, (P, tags, head, links, pred_t, ledger, nphase, settings_int, params, params, i8, f8, i8)),
-        (mod.predict, (P, tags, head, links, pred_t, pred_i, settings, settings_int, params, i8, f8)),
         (mod.moving_as_one, (P, i8, i8)),
         (mod.unresolved_pair_bounce, (P, i8, i8, f8, f8, f8)),
         (mod.collision_pair, (P, i8, i8, f8, f8, f8, tlast, params)),
         (mod.advance, (P, tags, ledger, i8, f8)),
+        (queue.build.python_entry, queue_args),
+        (motion.snapshot.python_entry, (P, tags, ledger, f8, F2, F1)),
     ]
 
 
