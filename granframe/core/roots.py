@@ -175,9 +175,9 @@ def quadratic_contact(g0, g1, g2, lo, hi):
     for piece in range(2):
         b = sc if (piece == 0 and lo < sc < hi) else hi
         m = 0.5 * (a + b) if b < INF else a + 1.0 + abs(a)
-        # decreasing piece: g' = 2 g2 (s − sc) < 0 at its middle, judged by m against the vertex, so that no
-        # product can underflow (a middle of a denormal time) and a scaled gap decides the same
-        if (g1 < 0.0) if g2 == 0.0 else ((m < sc) if g2 > 0.0 else (m > sc)):
+        # decreasing piece: g' = g1 + 2 g2 m < 0 at its middle; with g1 = 0 from the signs of g2 and m, since
+        # their product can underflow (a middle of a denormal time) and a scaled gap must decide the same
+        if (g1 + 2.0 * g2 * m < 0.0) if g1 != 0.0 else ((g2 < 0.0 < m) or (m < 0.0 < g2)):
             if g0 + a * (g1 + a * g2) <= 0.0:
                 return a
             if b == INF or g0 + b * (g1 + b * g2) <= 0.0:
