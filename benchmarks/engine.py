@@ -210,11 +210,9 @@ def timed_child(code: str, env: dict, *args: str) -> tuple[float, float, str]:
 def bench_startup(repeats):
     """Medians over fresh processes, each (wall s, CPU s): the paper's composition compiled with empty
     caches, one more composition compiled once the shared kernels are cached, a process that loads
-    everything from the cache; and, in that last process, the wall seconds of ``import granframe`` (numba's
-    registries included: granframe loads them at import, :mod:`granframe.core.startup`) and of building and
-    running the simulation. Then the floors of a numba process (:func:`bare_numba_process`,
-    :func:`cached_numba_process`, plain and settled as granframe settles it) and ``granframe reproduce``'s
-    compile step (:func:`bench_reproduce_compile`)."""
+    everything from the cache; and, in that last process, the wall seconds of ``import granframe`` and of
+    building and running the simulation. Then two floors of a numba process (:func:`bare_numba_process`,
+    :func:`cached_numba_process`) and ``granframe reproduce``'s compile step (:func:`bench_reproduce_compile`)."""
     def once(env, composition):
         wall, cpu, out = timed_child(STARTUP, env, composition)
         return wall, cpu, *map(float, out.split()[:2])
@@ -229,17 +227,16 @@ def bench_startup(repeats):
     med = [tuple(statistics.median(x[k] for x in runs) for k in range(2)) for runs in (colds, more, warms)]
     imp = statistics.median(w[2] for w in warms)
     build = statistics.median(w[3] for w in warms)
-    bare, called, settled = [], [], []
+    bare, called = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):  # interleaved
             bare.append(bare_numba_process())
             called.append(cached_numba_process(tmp))
-            settled.append(cached_numba_process(tmp, settle=True))
-    floor = tuple(statistics.median(x) for x in (bare, called, settled))
+    floor = tuple(statistics.median(x) for x in (bare, called))
     print(f"start-up (wall s, CPU s): cold process {med[0][0]:.1f}, {med[0][1]:.1f}; one more composition "
           f"{med[1][0]:.1f}, {med[1][1]:.1f}; cached process {med[2][0]:.2f}, {med[2][1]:.2f} (import {imp:.2f} s, "
           f"build and run {build:.2f} s); a process that only imports numba {floor[0]:.2f} s, one that also calls "
-          f"one cached function {floor[1]:.2f} s, the same settled as granframe settles numba {floor[2]:.2f} s",
+          f"one function from numba's cache {floor[1]:.2f} s",
           flush=True)
     return med[0], med[1], med[2], imp, build, floor, bench_reproduce_compile()
 
@@ -270,10 +267,7 @@ def bare_numba_process() -> float:
 
 
 CACHED_CALL = """
-import runpy, sys
 import numba, numpy
-if sys.argv[1:]:  # granframe's own settle_numba, run from its file without importing the package
-    runpy.run_path(sys.argv[1])["settle_numba"]()
 @numba.njit(cache=True)
 def first(a):
     return a[0] + 1.0
@@ -281,14 +275,10 @@ first(numpy.zeros(3))
 """
 
 
-STARTUP_MODULE = os.path.join(ROOT, "granframe", "core", "startup.py")
-
-
-def cached_numba_process(tmp, settle: bool = False) -> float:
+def cached_numba_process(tmp) -> float:
     """Wall seconds of a fresh Python process that imports numba and calls one trivial function from numba's
-    cache (filled by a first, untimed process in ``tmp``): the floor under any cached start of a numba code
-    that leaves Python's collector alone. With ``settle``, it first runs granframe's own ``settle_numba`` (from
-    :mod:`granframe.core.startup`, without importing the package): the floor under a cached start of granframe."""
+    cache (filled by a first, untimed process in ``tmp``): what a plain numba code pays for a cached start,
+    numba's registries included."""
     module = os.path.join(tmp, "cached_call.py")
     env = child_env(NUMBA_CACHE_DIR=os.path.join(tmp, "nb"))
     if not os.path.exists(module):
@@ -296,7 +286,7 @@ def cached_numba_process(tmp, settle: bool = False) -> float:
             fh.write(CACHED_CALL)
         subprocess.run([sys.executable, module], env=env, check=True)
     w = time.perf_counter()
-    subprocess.run([sys.executable, module, *([STARTUP_MODULE] if settle else [])], env=env, check=True)
+    subprocess.run([sys.executable, module], env=env, check=True)
     return time.perf_counter() - w
 
 
@@ -386,12 +376,12 @@ def markdown(rows, startup, load, path, args, others=None):
                       f"both processes'); one more composition, the shared kernels cached, {more[0]:.1f} s, "
                       f"{more[1]:.1f} s; a process that loads "
                       f"everything from the cache {warm[0]:.2f} s, {warm[1]:.2f} s, of which `import granframe` "
-                      f"(numba's registries included, which granframe loads at import) is {imp:.2f} s and building "
-                      f"and running the simulation {build:.2f} s; the rest is Python's own start and exit. A fresh "
-                      f"process that only imports numba and exits takes {floor[0]:.2f} s; one that also calls a "
-                      f"one-line function from numba's cache {floor[1]:.2f} s; the same with numba settled first as "
-                      f"granframe settles it (`granframe.core.startup`) {floor[2]:.2f} s: the floor under any cached "
-                      f"start of granframe. "
+                      f"is {imp:.2f} s and building and running the simulation {build:.2f} s (numba's typing and "
+                      f"lowering registries are not loaded: granframe's kernels are read from the cache without "
+                      f"them, `granframe.core.startup`); the rest is Python's own start and exit. A fresh "
+                      f"process that only imports numba and exits takes {floor[0]:.2f} s, the floor under any cached "
+                      f"start of granframe; one that also calls a one-line function from numba's cache "
+                      f"{floor[1]:.2f} s (numba loads its registries first). "
                       f"`granframe reproduce` compiles the loops of its {study[2]} physics combinations first, "
                       f"cold ones in 2 worker processes at once: with empty caches, in a fresh process, "
                       f"{study[0]:.1f} s wall, {study[1]:.1f} s CPU."]
@@ -417,9 +407,8 @@ def markdown(rows, startup, load, path, args, others=None):
                      f"s wall ({per_loop:.1f} s each, 2 workers) | first: {verdict(cold[0], 10, True)}; one more: "
                      f"{verdict(more[0], 10, True)}; reproduce: {verdict(per_loop, 10, True)} (wall) |")
         lines.append(f"| cached process start ≤ 0.5 s | {warm[0]:.2f} s wall, {warm[1]:.2f} s CPU (a process that "
-                     f"imports numba, settles it as granframe does and calls one cached function: {floor[2]:.2f} s) "
-                     f"| wall {verdict(warm[0], 0.5, True)}; CPU {verdict(warm[1], 0.5, True)}; above that floor "
-                     f"{warm[0] - floor[2]:.2f} s |")
+                     f"only imports numba: {floor[0]:.2f} s) | wall {verdict(warm[0], 0.5, True)}; CPU "
+                     f"{verdict(warm[1], 0.5, True)}; above that floor {warm[0] - floor[0]:.2f} s |")
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n\n" + notes_section() + "\n")
     print(f"wrote {path}")

@@ -17,9 +17,11 @@ from .engine.scheduler import Scheduler
 from .physics.base import Boundary, CollisionRule, SubstrateModel
 from .initial import lattice_state, paper_initial_state, thermalize
 from .direct_start import box_at_density, direct_initial_state
-from .core.startup import settle_numba
+from .core import startup as _startup
 
-settle_numba()  # numba's registries loaded once, and kept out of Python's cyclic collector (granframe.core.startup)
+# numba's registries loaded now if a compile is coming; what exists is kept out of Python's cyclic collector
+# (granframe.core.startup)
+_startup.settle_numba(registries=not _startup.kernels_cached())
 
 # Configurations (granframe.config, with cattrs and the TOML reader) and the workflow that reads them load
 # on first use: a simulation composed in Python needs neither, and they were about 5 % of a cached start.

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 import granframe as gf
+from granframe.core.kernel import cached_for_these_sources
 from granframe.engine import ahead
 from granframe.engine.codegen import loop_module
 from granframe.engine.compiled import ahead_plan, kernel_map
@@ -35,7 +36,7 @@ def test_no_helper_on_a_warm_cache_or_when_switched_off(monkeypatch):
     physics = gf.VelocityDependentRestitution(), gf.RollingKineticFriction(), gf.Walls((S, S), alpha=0.9, beta=-0.85)
     start = gf.lattice_state(36, size=(S, S), radius=0.001, rms_speed=0.3, seed=2)
     gf.Simulation(start, *physics).run(max_events=10)  # compiled (or loaded): the cache is warm now
-    assert ahead.cached_on_disk(loop_module(kernel_map(*physics)).run)
+    assert cached_for_these_sources(loop_module(kernel_map(*physics)).run)
     started = []
     monkeypatch.setattr(ahead, "start", started.append)
     gf.Simulation(start, *physics)

@@ -1,4 +1,5 @@
-"""Importing granframe loads numba's registries and freezes the collector's view once, and only then; it
+"""Importing granframe settles numba once: on a cold cache it loads numba's registries and freezes them out of
+the collector's view; on a warm one it loads none, and the kernels come from the disk cache without them. It
 leaves out what no simulation needs (scipy.linalg, h5py, the run sessions and sweeps).
 
 Each check runs in a fresh Python process, whose collector has not been touched by another test.
@@ -9,12 +10,45 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
-_SCRIPT = textwrap.dedent("""
-    import gc, json, sys, weakref
+import pytest
+
+TESTS = Path(__file__).parent
+
+
+def _cold_env(tmp_path) -> dict:
+    """This environment with empty granframe and numba caches."""
+    return dict(os.environ, GRANFRAME_CACHE_DIR=str(tmp_path / "gf"), NUMBA_CACHE_DIR=str(tmp_path / "nb"))
+
+
+def _run(script: str, env: dict, *args: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", script, *args], env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+_COLD_SCRIPT = textwrap.dedent("""
+    import gc, json, sys
     before = gc.get_freeze_count()
     import granframe as gf
-    registries = "numba.np.arraymath" in sys.modules  # read before any compiled call could load them
+    print(json.dumps({"before": before, "frozen": gc.get_freeze_count(),
+                      "registries": "numba.np.arraymath" in sys.modules}))
+""")
+
+
+def test_a_cold_import_loads_numba_registries_and_freezes_them(tmp_path):
+    seen = _run(_COLD_SCRIPT, _cold_env(tmp_path))
+    assert seen["before"] == 0
+    assert seen["registries"]  # loaded by the import, before the compile that needs them
+    assert seen["frozen"] > 100_000  # the modules and the registries (about 1.2e5 objects with numba 0.68)
+
+
+_WARM_SCRIPT = textwrap.dedent("""
+    import gc, json, sys, weakref
+    sys.path.insert(0, sys.argv[1])
+    import granframe as gf
+    registries_at_import = "numba.np.arraymath" in sys.modules
+    frozen = gc.get_freeze_count()
 
     class Node:
         pass
@@ -22,33 +56,34 @@ _SCRIPT = textwrap.dedent("""
     node = Node()
     node.me = node  # a cycle: only the cyclic collector frees it
     alive = weakref.ref(node)
-    frozen = gc.get_freeze_count()
-    # the process's first simulation, made after the import
-    sim = gf.Simulation(gf.lattice_state(20, seed=1), gf.ConstantRestitution(0.9, -0.5), gf.RollingFriction(),
-                        gf.Walls((0.25, 0.25), alpha=0.9, beta=-0.85))
-    sim.run(max_events=50)
+    import test_trajectory_digest as T
+    digests = {name: T.digest(make()) for name, make in sorted(T.CASES.items())}
     del node
     gc.collect()
-    print(json.dumps({"before": before, "frozen": frozen, "after_run": gc.get_freeze_count(),
-                      "registries": registries, "cycle_freed": alive() is None}))
+    print(json.dumps({"registries_at_import": registries_at_import, "frozen": frozen,
+                      "after_runs": gc.get_freeze_count(), "registries_after_runs": "numba.np.arraymath" in sys.modules,
+                      "digests": digests, "cycle_freed": alive() is None}))
 """)
 
 
-def test_import_freezes_numba_registries_and_later_objects_are_still_collected():
-    # the suite's caches: the check is on the collector, whether the loop is compiled or loaded
-    out = subprocess.run([sys.executable, "-c", _SCRIPT], env=os.environ, capture_output=True, text=True, check=True)
-    seen = json.loads(out.stdout.strip().splitlines()[-1])
-    assert seen["before"] == 0
-    assert seen["registries"]  # numba's registries were loaded by the import, before any compiled call
-    assert seen["frozen"] > 10_000  # the modules and the registries (about 1.2e5 objects with numba 0.68)
-    assert seen["after_run"] <= seen["frozen"]  # nothing more is frozen by the first compiled calls (some frozen die)
+def test_a_cached_process_loads_no_registries_and_runs_the_stored_trajectories():
+    # the suite's caches; the first process compiles whatever is not cached yet
+    _run(_WARM_SCRIPT, dict(os.environ), str(TESTS))
+    seen = _run(_WARM_SCRIPT, dict(os.environ), str(TESTS))
+    assert not seen["registries_at_import"] and not seen["registries_after_runs"]
+    assert 10_000 < seen["frozen"] < 100_000  # the modules only
+    assert seen["after_runs"] <= seen["frozen"]  # nothing more is frozen by the runs (some frozen objects die)
     assert seen["cycle_freed"]  # an object made after the import is collected as before
+    # the kernels read from disk without the registries run the trajectories stored by the digest test
+    assert seen["digests"] == json.loads((TESTS / "data" / "trajectory_digests.json").read_text())
 
 
 _BLAS_SCRIPT = textwrap.dedent("""
     import json, sys
     import numpy as np
     import granframe
+    from granframe.core.startup import load_registries
+    load_registries()  # done by the import on a cold cache, by the compiled scheduler before a cold loop
     unloaded = [m for m in ("scipy.linalg", "h5py", "filelock", "granframe.io.h5md", "granframe.workflow.session",
                             "granframe.workflow.sweep", "granframe.workflow.build", "granframe.config", "cattrs")
                 if m not in sys.modules]
@@ -75,10 +110,9 @@ _BLAS_SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_import_leaves_what_no_simulation_needs_unloaded_and_numba_blas_as_numba_decides():
-    out = subprocess.run([sys.executable, "-c", _BLAS_SCRIPT], env=os.environ, capture_output=True, text=True,
-                         check=True)
-    seen = json.loads(out.stdout.strip().splitlines()[-1])
+@pytest.mark.parametrize("cache", ["cold", "warm"])
+def test_import_leaves_what_no_simulation_needs_unloaded_and_numba_blas_as_numba_decides(cache, tmp_path):
+    seen = _run(_BLAS_SCRIPT, _cold_env(tmp_path) if cache == "cold" else dict(os.environ))
     # numba's BLAS probe answered without scipy.linalg; no workflow (no files, no lock, no sweep) and no
     # configurations (no cattrs) until first used
     assert seen["unloaded_at_import"] == ["scipy.linalg", "h5py", "filelock", "granframe.io.h5md",

@@ -29,6 +29,7 @@ import numba
 from numba.core.caching import CompileResultCacheImpl, FunctionCache
 from numba.core.cpu import CPUTargetOptions
 from numba.core.registry import CPUDispatcher
+from numba.core.runtime import rtsys
 
 #: numba versions (major, minor) on which NRT-free kernels were tested
 TESTED_NUMBA = ((0, 68),)
@@ -78,7 +79,22 @@ class _SourcesStampedImpl(CompileResultCacheImpl):
 
 
 class _SourcesStampedCache(FunctionCache):
+    """A kernel's disk cache, loaded without numba's typing and lowering registries.
+
+    numba's own cache loads every registry before it reads a function from disk (about 0.1 s of a
+    process, :mod:`granframe.core.startup`). Machine code read from disk needs none of them, and code
+    without reference counting needs no part of numba's runtime either; where kernels count references
+    (``NRT_FREE`` False), the runtime is set up here (once; it compiles its own functions, 30–45 ms).
+    A compile loads the registries when it starts, as always.
+    """
+
     _impl_class = _SourcesStampedImpl
+
+    def load_overload(self, sig, target_context):
+        if not NRT_FREE:
+            rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
 
 
 class _PythonEntryImpl(_SourcesStampedImpl):
@@ -89,8 +105,21 @@ class _PythonEntryImpl(_SourcesStampedImpl):
         self._filename_base += "-python"
 
 
-class _PythonEntryCache(FunctionCache):
+class _PythonEntryCache(_SourcesStampedCache):
     _impl_class = _PythonEntryImpl
+
+
+def disk_cached(dispatcher) -> bool:
+    """True if the Python entry of ``dispatcher`` (a kernel) is cached on disk (a kernel made with ``cache=True``)."""
+    return isinstance(getattr(dispatcher.python_entry, "_cache", None), _SourcesStampedCache)
+
+
+def cached_for_these_sources(dispatcher) -> bool:
+    """True if numba's disk cache holds the Python entry of ``dispatcher`` (a kernel) compiled from today's sources.
+
+    An index written for other sources (granframe or the kernel's file changed since) does not count.
+    """
+    return disk_cached(dispatcher) and bool(dispatcher.python_entry._cache._cache_file._load_index())
 
 
 class Kernel(CPUDispatcher):

@@ -1,18 +1,26 @@
-"""What importing granframe does once per process: load numba's registries, then keep them out of the collector.
+"""What importing granframe does once per process: settle numba's registries and Python's collector.
 
-numba loads its typing and target registries on a process's first compiled call: some 10⁵ Python
-objects that live as long as the process. Python's cyclic garbage collector would walk all of them
-at every full collection, and again while the interpreter shuts down; on this project's machine
-that cost a cached process start about 0.3 s, as much as loading them (benchmarks/performance-notes.md).
-:func:`settle_numba` loads them when granframe is imported and then moves every object alive at that
-moment (the imported modules and these registries) into the collector's permanent generation
-(:func:`gc.freeze`). Objects made afterwards, a user's simulations among them, are collected as
-before; :func:`gc.unfreeze` undoes the move.
+numba loads its typing and lowering registries before its first compile and before it loads a
+function from its disk cache: some 10⁵ Python objects that live as long as the process, about 0.1 s
+to load. A process whose kernels are all in the disk cache needs none of them, since machine code
+read from disk is not typed or lowered again; granframe's kernels are read without them
+(:mod:`granframe.core.kernel`), and numba loads them when something is compiled.
+
+:func:`settle_numba` therefore loads them at import only where a compile is coming: when the first
+kernel every simulation calls (the overlap check of a start) is not in the cache for today's
+sources. Then it moves every object alive at that moment (the imported modules and, if loaded,
+the registries) into the collector's permanent generation (:func:`gc.freeze`): Python's cyclic
+collector would otherwise walk them all at every full collection, and again while the interpreter
+shuts down; on this project's machine that cost a cached process start about 0.3 s and a cold
+compile about a tenth of its time. Objects made afterwards, a user's simulations among them, are
+collected as before; :func:`gc.unfreeze` undoes the move. A process that finds the shared kernels
+cached and compiles a new composition's loop loads the registries then (:func:`load_registries`,
+called by the compiled scheduler), outside the frozen generation.
 
 While the registries load, numba's module of array functions asks once whether a BLAS can be had
 (``numba.np.arraymath._HAVE_BLAS``, which only chooses how a compiled ``np.convolve`` or
-``np.correlate`` is written) and answers by importing ``scipy.linalg``: 0.13–0.18 s of a cached
-start on this project's machine, for a module no simulation uses. :func:`settle_numba` has that one
+``np.correlate`` is written) and answers by importing ``scipy.linalg``: 0.13–0.18 s of a process
+on this project's machine, for a module no simulation uses. :func:`load_registries` has that one
 question answered by whether ``scipy.linalg`` is installed (:func:`_blas_findable`, which imports
 nothing) and puts numba's own check back at once, so every later BLAS use (``np.dot``, ``np.linalg``
 in a compiled function) imports scipy and checks its integer width exactly as numba does.
@@ -59,11 +67,28 @@ def _blas_probe_deferred():
             arraymath.ensure_blas = real
 
 
-def settle_numba() -> None:
-    """Load numba's typing and target registries now and freeze the collector's view of what exists."""
+def load_registries() -> None:
+    """Load numba's typing and lowering registries now (a no-op once loaded), its BLAS probe deferred."""
     if numba.config.DISABLE_JIT:
         return  # no compiled calls: numba's registries are never loaded
     with _blas_probe_deferred():
         cpu_target.typing_context.refresh()
         cpu_target.target_context.refresh()
+
+
+def settle_numba(registries: bool = True) -> None:
+    """Load numba's registries if ``registries``, then freeze the collector's view of what exists."""
+    if numba.config.DISABLE_JIT:
+        return
+    if registries:
+        load_registries()
     gc.freeze()
+
+
+def kernels_cached() -> bool:
+    """True if the first kernel every simulation calls (the overlap check of its start) is in numba's disk
+    cache for today's sources: this process will most likely compile nothing of granframe's."""
+    from .kernel import cached_for_these_sources
+    from .overlaps import _first_overlap
+
+    return cached_for_these_sources(_first_overlap)

@@ -8,12 +8,12 @@ finds it there and loads it instead of compiling it. The two meet somewhere in t
 kernel that both reach at once is compiled twice, with the same result. The machine code is the
 same as that of a compile in one process; only who compiles it changes.
 
-The helper starts only where it can help: the kernels are cached on disk, a second processor is
-there, the platform can fork and this process runs one thread (forking a threaded process is
-unsafe), and ``GRANFRAME_COMPILE_HELPER`` is not ``0``. It writes nothing but numba's cache files,
-prints nothing, keeps none of this process's files open, runs none of its signal or exit handlers,
-and exits when its plan is done; a failure in it costs only time, since this process compiles
-whatever it does not find.
+The helper starts only where it can help: the loop can be cached on disk and is not yet (for today's
+sources), a second processor is there, the platform can fork and this process runs one thread
+(forking a threaded process is unsafe), and ``GRANFRAME_COMPILE_HELPER`` is not ``0``. It writes
+nothing but numba's cache files, prints nothing, keeps none of this process's files open, runs
+none of its signal or exit handlers, and exits when its plan is done; a failure in it costs only
+time, since this process compiles whatever it does not find.
 """
 
 from __future__ import annotations
@@ -21,8 +21,6 @@ from __future__ import annotations
 import os
 import signal
 import threading
-
-from numba.core.registry import CPUDispatcher
 
 _MAX_FD = os.sysconf("SC_OPEN_MAX") if hasattr(os, "sysconf") else 1024
 #: the helpers started and not yet collected (process ids)
@@ -37,19 +35,10 @@ def enabled() -> bool:
             and (os.cpu_count() or 1) >= 2 and threading.active_count() == 1)
 
 
-def cached_on_disk(dispatcher) -> bool:
-    """True if numba holds a disk-cache index for the Python entry of ``dispatcher`` (a granframe kernel)."""
-    try:
-        return os.path.exists(dispatcher.python_entry._cache._cache_file._index_path)
-    except AttributeError:  # not cached on disk (numba's NullCache), or another numba's internals
-        return True
-
-
 def compile_plan(plan) -> None:
     """Compile every ``(dispatcher, argument types)`` of ``plan`` in turn (each a no-op if compiled or cached)."""
     for dispatcher, types in plan:
-        if isinstance(dispatcher, CPUDispatcher):
-            dispatcher.compile(tuple(types))
+        dispatcher.compile(tuple(types))
 
 
 def start(plan) -> int | None:

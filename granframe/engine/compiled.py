@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numba
 import numpy as np
 
 from ..core import layout as L
 from ..core import roots
+from ..core.kernel import cached_for_these_sources, disk_cached
+from ..core.startup import load_registries
 from . import ahead, cells, motion, queue
 from . import tables as T
 from .codegen import loop_module
@@ -28,7 +28,7 @@ MAX_SPHERES = int(np.iinfo(INDEX).max)
 #: waits it saves (measured per size in benchmarks/performance-notes.md, "The next event's rows, prefetched").
 PREFETCH_MIN_SPHERES = 8192
 
-#: loops (module names) for which this process started a compile helper
+#: loops (module names) whose cold compile this process has prepared for (:meth:`CompiledScheduler.compile_ahead`)
 _AHEAD_STARTED: set[str] = set()
 
 #: per-sphere arrays (one row per sphere; permuted together when rows are re-sorted)
@@ -166,14 +166,24 @@ class CompiledScheduler(Scheduler):
 
     # ------------------------------------------------------------------ set-up
     def compile_ahead(self, sim) -> None:
-        """On a cold cache, start a helper process compiling the far end of the loop's kernels
-        (:mod:`granframe.engine.ahead`) while this process goes on (and compiles the rest)."""
-        with warnings.catch_warnings():  # prepare warns about the kernels, once, as before
-            warnings.simplefilter("ignore")
-            mod = loop_module(kernel_map(sim.collision, sim.substrate, sim.boundary))
-        if mod.__name__ not in _AHEAD_STARTED and not ahead.cached_on_disk(mod.run):
-            _AHEAD_STARTED.add(mod.__name__)
+        """Before a cold compile of the loop: load numba's registries (:func:`granframe.core.startup.load_registries`)
+        and start a helper process compiling the far end of its kernels (:mod:`granframe.engine.ahead`) while this
+        process goes on (and compiles the rest)."""
+        mod = self._loop(sim)
+        if mod.__name__ in _AHEAD_STARTED or cached_for_these_sources(mod.run):
+            return
+        _AHEAD_STARTED.add(mod.__name__)
+        load_registries()
+        if disk_cached(mod.run):  # what a helper compiles is kept only in the disk cache
             ahead.start(ahead_plan(mod))
+
+    def _loop(self, sim):
+        """The event loop of ``sim``'s composition (:func:`granframe.engine.codegen.loop_module`, generated once)."""
+        kernels = kernel_map(sim.collision, sim.substrate, sim.boundary)
+        if getattr(self, "_kernels", None) != kernels:
+            self.mod = loop_module(kernels)
+            self._kernels = kernels
+        return self.mod
 
     def prepare(self, sim) -> None:
         table = sim._initial_table
@@ -182,7 +192,7 @@ class CompiledScheduler(Scheduler):
             raise ValueError(f"particles: n = {n} is out of range for the compiled scheduler: "
                              f"allowed n ≤ {MAX_SPHERES}")
         self.n = n
-        self.mod = loop_module(kernel_map(sim.collision, sim.substrate, sim.boundary))
+        self._loop(sim)
         self.coll_params, self.wall_params, self.sub_params, self.bnd_params = parameter_arrays(
             sim.collision, sim.substrate, sim.boundary)
         ncx, ncy, cwx, cwy = cells.grid(sim.boundary.size, float(table[:, L.RADIUS].max()), sim.boundary.periodic,
