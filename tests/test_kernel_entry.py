@@ -51,3 +51,39 @@ def test_a_cached_kernel_and_its_python_entry_use_separate_cache_files():
     assert own != entry and entry.endswith(".nbi") and "-python" in entry
     # both are stamped with the digest of granframe's compiled sources
     assert pair_impulse._cache._cache_file._source_stamp == pair_impulse.python_entry._cache._cache_file._source_stamp
+
+
+_CACHE_SCRIPT = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import granframe
+from granframe.core.kernel import cached_for_these_sources, disk_cached
+import user_kernel
+before = cached_for_these_sources(user_kernel.twice)
+value = user_kernel.twice(21.0)
+print(json.dumps({"before": before, "after": cached_for_these_sources(user_kernel.twice), "value": value,
+                  "on_disk": disk_cached(user_kernel.twice)}))
+"""
+
+
+def test_a_kernel_counts_as_cached_only_for_the_sources_it_was_compiled_from(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    source = tmp_path / "user_kernel.py"
+    source.write_text("from granframe.core.kernel import kernel\n\n\n@kernel\ndef twice(x):\n    return 2.0 * x\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nb"))
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", _CACHE_SCRIPT, str(tmp_path)], env=env, capture_output=True,
+                             text=True, check=True)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    first, second = run(), run()
+    assert first["on_disk"] and not first["before"] and first["after"] and first["value"] == 42.0
+    assert second["before"] and second["value"] == 42.0
+    source.write_text(source.read_text().replace("2.0 * x", "x + x"))  # the index on disk is now for other sources
+    third = run()
+    assert not third["before"] and third["after"] and third["value"] == 42.0
