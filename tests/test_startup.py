@@ -78,6 +78,27 @@ def test_a_cached_process_loads_no_registries_and_runs_the_stored_trajectories()
     assert seen["digests"] == json.loads((TESTS / "data" / "trajectory_digests.json").read_text())
 
 
+_FALLBACK_SCRIPT = textwrap.dedent("""
+    import json, sys
+    sys.path.insert(0, sys.argv[1])
+    import granframe as gf
+    import granframe.core.kernel as kernel
+    from granframe.core.startup import kernels_cached
+    kernel.READS_WITHOUT_REGISTRIES = False  # as on a numba without the private steps of a cache read
+    import test_trajectory_digest as T
+    print(json.dumps({"kernels_cached": kernels_cached(), "digest": T.digest(T.CASES["paper_friction"]()),
+                      "registries": "numba.np.arraymath" in sys.modules}))
+""")
+
+
+def test_on_a_numba_whose_cache_cannot_be_read_apart_the_kernels_load_numbas_own_way():
+    _run(_WARM_SCRIPT, dict(os.environ), str(TESTS))  # the suite's caches, warm
+    seen = _run(_FALLBACK_SCRIPT, dict(os.environ), str(TESTS))
+    assert not seen["kernels_cached"]  # the import would load the registries, as before this reading existed
+    assert seen["registries"]  # numba's own read loaded them
+    assert seen["digest"] == json.loads((TESTS / "data" / "trajectory_digests.json").read_text())["paper_friction"]
+
+
 _BLAS_SCRIPT = textwrap.dedent("""
     import json, sys
     import numpy as np

@@ -78,6 +78,11 @@ class _SourcesStampedImpl(CompileResultCacheImpl):
         self._locator.get_source_stamp = lambda: (source_stamp(), SOURCES_STAMP)
 
 
+#: True if this numba's cache can be read without its registry refresh (the private steps it takes after it)
+READS_WITHOUT_REGISTRIES = all(hasattr(FunctionCache, name) for name in ("_load_overload",
+                                                                          "_guard_against_spurious_io_errors"))
+
+
 class _SourcesStampedCache(FunctionCache):
     """A kernel's disk cache, loaded without numba's typing and lowering registries.
 
@@ -85,12 +90,15 @@ class _SourcesStampedCache(FunctionCache):
     process, :mod:`granframe.core.startup`). Machine code read from disk needs none of them, and code
     without reference counting needs no part of numba's runtime either; where kernels count references
     (``NRT_FREE`` False), the runtime is set up here (once; it compiles its own functions, 30–45 ms).
-    A compile loads the registries when it starts, as always.
+    A compile loads the registries when it starts, as always. On a numba without the private steps
+    this takes (``READS_WITHOUT_REGISTRIES`` False), the cache is read numba's own way.
     """
 
     _impl_class = _SourcesStampedImpl
 
     def load_overload(self, sig, target_context):
+        if not READS_WITHOUT_REGISTRIES:
+            return super().load_overload(sig, target_context)
         if not NRT_FREE:
             rtsys.initialize(target_context)
         with self._guard_against_spurious_io_errors():
@@ -117,9 +125,15 @@ def disk_cached(dispatcher) -> bool:
 def cached_for_these_sources(dispatcher) -> bool:
     """True if numba's disk cache holds the Python entry of ``dispatcher`` (a kernel) compiled from today's sources.
 
-    An index written for other sources (granframe or the kernel's file changed since) does not count.
+    An index written for other sources (granframe or the kernel's file changed since) does not count. On a
+    numba whose cache index cannot be read this way, a kernel that is disk-cached counts as cached.
     """
-    return disk_cached(dispatcher) and bool(dispatcher.python_entry._cache._cache_file._load_index())
+    if not disk_cached(dispatcher):
+        return False
+    try:
+        return bool(dispatcher.python_entry._cache._cache_file._load_index())
+    except AttributeError:  # another numba's internals
+        return True
 
 
 class Kernel(CPUDispatcher):

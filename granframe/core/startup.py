@@ -87,8 +87,9 @@ def settle_numba(registries: bool = True) -> None:
 
 def kernels_cached() -> bool:
     """True if the first kernel every simulation calls (the overlap check of its start) is in numba's disk
-    cache for today's sources: this process will most likely compile nothing of granframe's."""
-    from .kernel import cached_for_these_sources
+    cache for today's sources, and granframe's caches read without the registries: this process will most
+    likely compile nothing of granframe's and need none of them."""
+    from .kernel import READS_WITHOUT_REGISTRIES, cached_for_these_sources
     from .overlaps import _first_overlap
 
-    return cached_for_these_sources(_first_overlap)
+    return READS_WITHOUT_REGISTRIES and cached_for_these_sources(_first_overlap)
