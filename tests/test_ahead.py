@@ -20,7 +20,7 @@ import pytest
 
 import granframe as gf
 from granframe.core.kernel import cached_for_these_sources
-from granframe.engine import ahead
+from granframe.engine import ahead, compiled
 from granframe.engine.codegen import loop_module
 from granframe.engine.compiled import ahead_plan, kernel_map
 
@@ -39,6 +39,7 @@ def test_no_helper_on_a_warm_cache_or_when_switched_off(monkeypatch):
     assert cached_for_these_sources(loop_module(kernel_map(*physics)).run)
     started = []
     monkeypatch.setattr(ahead, "start", started.append)
+    monkeypatch.setattr(compiled, "_LOOPS_CHECKED", set())  # as in a fresh process: the cache is looked at again
     gf.Simulation(start, *physics)
     assert started == []
     monkeypatch.setenv("GRANFRAME_COMPILE_HELPER", "0")

@@ -11,8 +11,9 @@ kernel every simulation calls (the overlap check of a start) is not in the cache
 sources. Then it moves every object alive at that moment (the imported modules and, if loaded,
 the registries) into the collector's permanent generation (:func:`gc.freeze`): Python's cyclic
 collector would otherwise walk them all at every full collection, and again while the interpreter
-shuts down; on this project's machine that cost a cached process start about 0.3 s and a cold
-compile about a tenth of its time. Objects made afterwards, a user's simulations among them, are
+shuts down; on this project's machine that cost a cached process start about 0.3 s, and leaving
+the registries (and numba's own BLAS probe) to a cold compile cost it 1.14 times its time
+(benchmarks/performance-notes.md). Objects made afterwards, a user's simulations among them, are
 collected as before; :func:`gc.unfreeze` undoes the move. A process that finds the shared kernels
 cached and compiles a new composition's loop loads the registries then (:func:`load_registries`,
 called by the compiled scheduler), outside the frozen generation.
@@ -35,6 +36,9 @@ import sys
 
 import numba
 from numba.core.registry import cpu_target
+
+from . import kernel
+from .overlaps import _first_overlap
 
 
 def _blas_findable() -> None:
@@ -89,7 +93,4 @@ def kernels_cached() -> bool:
     """True if the first kernel every simulation calls (the overlap check of its start) is in numba's disk
     cache for today's sources, and granframe's caches read without the registries: this process will most
     likely compile nothing of granframe's and need none of them."""
-    from .kernel import READS_WITHOUT_REGISTRIES, cached_for_these_sources
-    from .overlaps import _first_overlap
-
-    return READS_WITHOUT_REGISTRIES and cached_for_these_sources(_first_overlap)
+    return kernel.READS_WITHOUT_REGISTRIES and kernel.cached_for_these_sources(_first_overlap)

@@ -28,8 +28,9 @@ MAX_SPHERES = int(np.iinfo(INDEX).max)
 #: waits it saves (measured per size in benchmarks/performance-notes.md, "The next event's rows, prefetched").
 PREFETCH_MIN_SPHERES = 8192
 
-#: loops (module names) whose cold compile this process has prepared for (:meth:`CompiledScheduler.compile_ahead`)
-_AHEAD_STARTED: set[str] = set()
+#: loops (module names) this process has looked for in the disk cache, and prepared for if cold
+#: (:meth:`CompiledScheduler.compile_ahead`): the cache's index is read once per loop, not once per simulation
+_LOOPS_CHECKED: set[str] = set()
 
 #: per-sphere arrays (one row per sphere; permuted together when rows are re-sorted)
 ROW_ARRAYS = ("P", "tags", "tlast", "pred_t", "pred_i", "ids")
@@ -170,9 +171,11 @@ class CompiledScheduler(Scheduler):
         and start a helper process compiling the far end of its kernels (:mod:`granframe.engine.ahead`) while this
         process goes on (and compiles the rest)."""
         mod = self._loop(sim)
-        if mod.__name__ in _AHEAD_STARTED or cached_for_these_sources(mod.run):
+        if mod.__name__ in _LOOPS_CHECKED:
             return
-        _AHEAD_STARTED.add(mod.__name__)
+        _LOOPS_CHECKED.add(mod.__name__)
+        if cached_for_these_sources(mod.run):
+            return
         load_registries()
         if disk_cached(mod.run):  # what a helper compiles is kept only in the disk cache
             ahead.start(ahead_plan(mod))
