@@ -101,9 +101,11 @@ def test_builtin_loops_call_no_reference_counting(builtin_loops):
 
 def test_builtin_loops_hold_the_prefetches(builtin_loops):
     """The hints of granframe.core.prefetch reach the machine code's IR (not folded away): the loop asks
-    for the next event's rows (pred_t, pred_i, P's two lines, tags, cell links) and its partner's."""
+    for the next event's rows (pred_t, pred_i, P's two lines, tags, cell links) and its partner's (9 call
+    sites), for the heads of the cells that event scans and for the rows of their first spheres (P, cell
+    links, pred_t: 4 more)."""
     for name in COMPOSITIONS:
-        assert builtin_loops[name + ":prefetches"] >= 9, f"{name}: {builtin_loops[name + ':prefetches']} prefetches"
+        assert builtin_loops[name + ":prefetches"] >= 13, f"{name}: {builtin_loops[name + ':prefetches']} prefetches"
 
 
 def test_plugin_and_tutorial_loops_call_no_reference_counting(tmp_path):

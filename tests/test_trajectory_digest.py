@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 import granframe as gf
-from granframe.engine.compiled import PREFETCH_MIN_SPHERES, CompiledScheduler
+from granframe.engine.compiled import PREFETCH_CELLS_MIN_SPHERES, PREFETCH_MIN_SPHERES, CompiledScheduler
 from granframe.engine.tables import PREFETCH
 
 DIGESTS = Path(__file__).with_name("data") / "trajectory_digests.json"
@@ -84,19 +84,24 @@ def test_trajectory_is_bit_identical(case):
 
 
 def test_the_stored_runs_do_not_prefetch():
-    """By default the loop prefetches only in systems of ``PREFETCH_MIN_SPHERES`` or more, so the stored
-    digests are of loops without prefetches, and prefetch=False turns them off at any size."""
+    """By default the loop prefetches the next event's rows only in systems of ``PREFETCH_MIN_SPHERES`` or
+    more, and the rows of that event's cells from ``PREFETCH_CELLS_MIN_SPHERES``, so the stored digests are of
+    loops without prefetches; prefetch=False turns them off at any size, prefetch=True on at any size."""
     automatic = CompiledScheduler()
-    assert not automatic.prefetches(400) and automatic.prefetches(PREFETCH_MIN_SPHERES)
-    assert not CompiledScheduler(prefetch=False).prefetches(10**6)
+    assert [automatic.prefetch_level(n) for n in (400, PREFETCH_MIN_SPHERES - 1, PREFETCH_MIN_SPHERES,
+                                                   PREFETCH_CELLS_MIN_SPHERES - 1, PREFETCH_CELLS_MIN_SPHERES)] == [
+        0, 0, 1, 1, 2]
+    assert CompiledScheduler(prefetch=False).prefetch_level(10**6) == 0
+    assert CompiledScheduler(prefetch=True).prefetch_level(400) == 2
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_prefetching_changes_no_bit(case):
-    """The loop's prefetches of the next event's rows leave every trajectory exactly as stored."""
+    """The loop's prefetches of the next event's rows and of its cells' rows leave every trajectory exactly as
+    stored."""
     stored = json.loads(DIGESTS.read_text())
     sim = CASES[case](CompiledScheduler(prefetch=True))
-    assert sim.scheduler.settings_int[PREFETCH] == 1
+    assert sim.scheduler.settings_int[PREFETCH] == 2
     assert digest(sim) == stored[case], f"{case}: prefetching changed the trajectory"
 
 

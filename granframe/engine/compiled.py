@@ -27,6 +27,10 @@ MAX_SPHERES = int(np.iinfo(INDEX).max)
 #: 8192 spheres' tables are 1.8 MB, past the processor's L2. Below it finding the next sphere costs more than the
 #: waits it saves (measured per size in benchmarks/performance-notes.md, "The next event's rows, prefetched").
 PREFETCH_MIN_SPHERES = 8192
+#: spheres from which it also prefetches, before that next event, the rows of the first sphere of each cell the
+#: event scans (the candidates of its pair predictions): below it their rows are mostly in the L2 already, and
+#: finding them costs more than it saves (benchmarks/performance-notes.md, "The next event's cells, prefetched")
+PREFETCH_CELLS_MIN_SPHERES = 16384
 
 #: loops (module names) this process has looked for in the disk cache, and prepared for if cold
 #: (:meth:`CompiledScheduler.compile_ahead`): the cache's index is read once per loop, not once per simulation
@@ -146,8 +150,10 @@ class CompiledScheduler(Scheduler):
     ``chunk_events`` — events per call into compiled code (Python regains control in between).
     ``cell_factor`` — minimum cell width in diameters (≥ 1).
     ``prefetch`` — while an event is handled, ask the processor to load the rows of the sphere whose
-    event is next (True or False; None, the default: for ``PREFETCH_MIN_SPHERES`` spheres or more,
-    where the tables no longer fit in the caches). It changes no result, only the speed.
+    event is next and, before that event, those of the first sphere of each cell it scans (True or
+    False; None, the default: the first from ``PREFETCH_MIN_SPHERES`` spheres, where the tables no
+    longer fit in the caches, the second too from ``PREFETCH_CELLS_MIN_SPHERES``). It changes no
+    result, only the speed.
     """
 
     def __init__(self, resort_every: int | None = None, chunk_events: int = 2_000_000, cell_factor: float = 1.0,
@@ -161,9 +167,12 @@ class CompiledScheduler(Scheduler):
         self.cell_factor = float(cell_factor)
         self.prefetch = prefetch
 
-    def prefetches(self, n: int) -> bool:
-        """Whether the loop prefetches the next event's rows in a system of n spheres."""
-        return self.prefetch if self.prefetch is not None else n >= PREFETCH_MIN_SPHERES
+    def prefetch_level(self, n: int) -> int:
+        """What the loop prefetches in a system of n spheres: 0 nothing, 1 the next event's rows, 2 also the rows
+        of the first sphere of each cell that event scans (``settings_int[PREFETCH]``)."""
+        if self.prefetch is not None:
+            return 2 if self.prefetch else 0
+        return int(n >= PREFETCH_MIN_SPHERES) + int(n >= PREFETCH_CELLS_MIN_SPHERES)
 
     # ------------------------------------------------------------------ set-up
     def compile_ahead(self, sim) -> None:
@@ -229,7 +238,7 @@ class CompiledScheduler(Scheduler):
         self.settings_int[T.PREDICT_ALL] = 1  # the loop predicts every sphere at its one prediction site
         self._run_loop()
         self.settings_int[T.PREDICT_ALL] = 0
-        self.settings_int[T.PREFETCH] = int(self.prefetches(n))
+        self.settings_int[T.PREFETCH] = self.prefetch_level(n)
         queue.build(self.key, self.block_min, self.block_arg, self.tree_key, self.tree_block, self.pred_t)
         ahead.collect()  # the exit status of a compile helper that has finished (none is waited for)
 

@@ -64,7 +64,7 @@ from granframe.core.layout import (
     X,
     Y,
 )
-from granframe.core.prefetch import prefetch
+from granframe.core.prefetch import prefetch, prefetch_entry
 from granframe.core.roots import first_contact
 from granframe.engine import cells, queue
 from granframe.engine.clusters import (
@@ -114,6 +114,7 @@ from granframe.engine.tables import (
     PREFETCH,
     RAPID,
     SEGMENT_END,
+    SIDE,
     STATUS,
     STOP_AT_REST,
     STOP_ENERGY,
@@ -353,6 +354,61 @@ def cross_cell(P, tags, cell_head, cell_links, pred_t, pred_i, settings, setting
     return False
 
 
+# ----------------------------------------------------------------------------- the next event's cells
+
+
+@kernel(inline=True)
+def next_scan(tags, pred_t, pred_i, settings_int, k):
+    """The cells that sphere k's next event scans, as a rectangle (cx, cy, width, height) of cells, not wrapped:
+    the three cells newly adjacent beyond its cell crossing if that comes first, else its 3 × 3 cells."""
+    ncx = settings_int[NCX]
+    c = tags[k, CELL]
+    cx = c % ncx
+    cy = c // ncx
+    if pred_t[k, CROSSING_TIME] < pred_t[k, EVENT_TIME]:
+        side = pred_i[k, SIDE]
+        if side == 0:
+            return cx + 2, cy - 1, 1, 3
+        if side == 1:
+            return cx - 2, cy - 1, 1, 3
+        if side == 2:
+            return cx - 1, cy + 2, 3, 1
+        return cx - 1, cy - 2, 3, 1
+    return cx - 1, cy - 1, 3, 3
+
+
+@kernel(inline=True)
+def prefetch_heads(cell_head, settings_int, x0, y0, w, h):
+    """Ask the processor for the list heads of the cells (x0 … x0 + w − 1, y0 … y0 + h − 1), wrapped."""
+    ncx = settings_int[NCX]
+    ncy = settings_int[NCY]
+    periodic = settings_int[PERIODIC] != 0
+    for a in range(w):
+        for b in range(h):
+            c = cells.neighbour(x0 + a, y0 + b, ncx, ncy, periodic)
+            if c >= 0:
+                prefetch_entry(cell_head, c)
+
+
+@kernel(inline=True)
+def prefetch_members(P, cell_head, cell_links, pred_t, settings_int, x0, y0, w, h):
+    """Ask the processor for the rows a candidate check reads of the first sphere of each of the cells
+    (x0 … x0 + w − 1, y0 … y0 + h − 1), wrapped: its particle row's first line, its cell links and its
+    predictions' times."""
+    ncx = settings_int[NCX]
+    ncy = settings_int[NCY]
+    periodic = settings_int[PERIODIC] != 0
+    for a in range(w):
+        for b in range(h):
+            c = cells.neighbour(x0 + a, y0 + b, ncx, ncy, periodic)
+            if c >= 0:
+                j = np.int64(cell_head[c])
+                if j >= 0:
+                    prefetch(P, j, 0)
+                    prefetch(cell_links, j, 0)
+                    prefetch(pred_t, j, 0)
+
+
 # ----------------------------------------------------------------------------- contact clusters
 
 
@@ -496,7 +552,9 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
     sphere there, in row order at time ``result[TIME]``, and returns (the set-up after :func:`prepare`;
     the caller then builds the queue). With ``settings_int[PREFETCH]`` set, each event first asks the
     processor to load the rows of the sphere whose event is (nearly always) next, and of its partner
-    (:func:`granframe.engine.queue.runner_up`): no value changes.
+    (:func:`granframe.engine.queue.runner_up`); at 2, also the list heads of the cells that next event
+    scans (:func:`next_scan`) before this event's predictions, and after them the rows of each of those
+    cells' first sphere: no value changes.
     """
     until = settings[STOP_TIME]
     max_events = settings_int[EVENT_BUDGET]
@@ -510,7 +568,9 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
     result_int[COLLAPSE_J] = -1
     predict_all = settings_int[PREDICT_ALL] != 0
     prefetch_next = settings_int[PREFETCH] != 0
+    prefetch_cells = settings_int[PREFETCH] > 1
     nxt = -1  # the sphere whose rows are prefetched (queue.runner_up)
+    scan_x = scan_y = scan_w = scan_h = 0  # the cells its event scans (next_scan), their rows prefetched
     while True:
         repredict = True  # predict the changed spheres anew (else only their keys changed)
         physical = True  # an event that can meet a stop condition (not bookkeeping)
@@ -622,17 +682,23 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                 pred_t[i, EVENT_TIME] = INF
                 repredict = False
                 physical = False
-        if prefetch_next and nxt >= 0 and pred_i[nxt, KIND] == PAIR:
-            partner_next = np.int64(pred_i[nxt, PARTNER])  # its row prefetched above, by now in cache
-            prefetch(tags, partner_next, 0)
-            prefetch(P, partner_next, 0)
-            prefetch(P, partner_next, 8)
+        if prefetch_next and nxt >= 0:  # its rows prefetched above, by now in cache
+            if pred_i[nxt, KIND] == PAIR:
+                partner_next = np.int64(pred_i[nxt, PARTNER])
+                prefetch(tags, partner_next, 0)
+                prefetch(P, partner_next, 0)
+                prefetch(P, partner_next, 8)
+            if prefetch_cells:
+                scan_x, scan_y, scan_w, scan_h = next_scan(tags, pred_t, pred_i, settings_int, nxt)
+                prefetch_heads(cell_head, settings_int, scan_x, scan_y, scan_w, scan_h)
         for q in range(size):
             k = np.int64(tags[q, CLUSTER])
             if repredict:
                 predict(P, tags, cell_head, cell_links, pred_t, pred_i, settings, settings_int, bnd_params, k, t)
             if not predict_all:
                 queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
+        if prefetch_cells and nxt >= 0:  # the heads prefetched before this event's predictions, by now in cache
+            prefetch_members(P, cell_head, cell_links, pred_t, settings_int, scan_x, scan_y, scan_w, scan_h)
         if predict_all:
             status = UNTIL
             break

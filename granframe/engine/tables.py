@@ -36,7 +36,8 @@ NSETTINGS = 8
 # periodic box (0/1), per axis the images of a sphere to look at beyond the nearest (1 where a
 # periodic axis has only 3 cells, so that two images of one sphere lie in neighbouring cells; else 0),
 # whether the loop is to predict every sphere and return instead (1: the set-up's predictions), and
-# whether it prefetches the rows of the next event's sphere (1 where the tables outgrow the caches)
+# what it prefetches while an event is handled (0 nothing; 1 the rows of the next event's sphere, where the tables
+# outgrow the caches; 2 also the rows of the first sphere of each cell that event scans, in larger systems)
 EVENT_BUDGET, STOP_AT_REST, COLLAPSE_COUNT, NCX, NCY, PERIODIC, IMAGES_X, IMAGES_Y, PREDICT_ALL, PREFETCH = range(10)
 NSETTINGS_INT = 10
 
