@@ -119,7 +119,8 @@ class _PythonEntryCache(_SourcesStampedCache):
 
 def disk_cached(dispatcher) -> bool:
     """True if the Python entry of ``dispatcher`` (a kernel) is cached on disk (a kernel made with ``cache=True``)."""
-    return isinstance(getattr(dispatcher.python_entry, "_cache", None), _SourcesStampedCache)
+    return isinstance(dispatcher, Kernel) and isinstance(getattr(dispatcher.python_entry, "_cache", None),
+                                                         _SourcesStampedCache)
 
 
 def cached_for_these_sources(dispatcher) -> bool:
@@ -201,6 +202,8 @@ def kernel(func=None, *, inline: bool = False, **options):
     options["no_cfunc_wrapper"] = True
 
     def decorate(f):
+        if numba.config.DISABLE_JIT:
+            return f  # NUMBA_DISABLE_JIT=1: every kernel runs as plain Python, to debug a plug-in's kernels
         dispatcher = numba.njit(**options)(f)
         dispatcher.__class__ = Kernel
         if options["cache"]:

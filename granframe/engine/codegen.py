@@ -49,7 +49,7 @@ def dynamic_kernel(key: str):
 
 
 def _importable(func) -> tuple[str, str] | None:
-    py = func.py_func
+    py = getattr(func, "py_func", func)  # a plain function where NUMBA_DISABLE_JIT=1
     mod = sys.modules.get(py.__module__)
     name = py.__qualname__
     if mod is None or py.__module__ == "__main__" or "<" in name or not getattr(mod, "__file__", None):
@@ -134,12 +134,13 @@ def _emit(alias, func, lines, defs, digest) -> bool:
         defs.append(code)
         digest.update(code.encode())
         return ok
-    if not isinstance(func, CPUDispatcher):
+    plain = numba.config.DISABLE_JIT and inspect.isfunction(func)  # NUMBA_DISABLE_JIT=1: the loop runs as Python
+    if not (plain or isinstance(func, CPUDispatcher)):
         raise TypeError(
             f"kernel {alias!r} = {func!r} is not a numba.njit function; use scheduler='reference' "
             "to run plain-Python kernels"
         )
-    if NRT_FREE and not is_nrt_free(func):
+    if NRT_FREE and not plain and not is_nrt_free(func):
         _warn_counted(alias, f"{func.py_func.__module__}.{func.py_func.__qualname__} is a plain numba.njit function")
     where = _importable(func)
     if where is None:
