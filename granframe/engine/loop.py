@@ -378,35 +378,26 @@ def next_scan(tags, pred_t, pred_i, settings_int, k):
 
 
 @kernel(inline=True)
-def prefetch_heads(cell_head, settings_int, x0, y0, w, h):
-    """Ask the processor for the list heads of the cells (x0 … x0 + w − 1, y0 … y0 + h − 1), wrapped."""
+def prefetch_scan(P, cell_head, cell_links, pred_t, settings_int, x0, y0, w, h, members):
+    """Ask the processor for the list heads of the cells (x0 … x0 + w − 1, y0 … y0 + h − 1), wrapped; with
+    ``members``, for the rows a candidate check reads of each cell's first sphere instead (its particle row's
+    first line, cell links and prediction times: the heads are then read, so they should be in cache)."""
     ncx = settings_int[NCX]
     ncy = settings_int[NCY]
     periodic = settings_int[PERIODIC] != 0
     for a in range(w):
         for b in range(h):
             c = cells.neighbour(x0 + a, y0 + b, ncx, ncy, periodic)
-            if c >= 0:
+            if c < 0:
+                continue
+            if not members:
                 prefetch_entry(cell_head, c)
-
-
-@kernel(inline=True)
-def prefetch_members(P, cell_head, cell_links, pred_t, settings_int, x0, y0, w, h):
-    """Ask the processor for the rows a candidate check reads of the first sphere of each of the cells
-    (x0 … x0 + w − 1, y0 … y0 + h − 1), wrapped: its particle row's first line, its cell links and its
-    predictions' times."""
-    ncx = settings_int[NCX]
-    ncy = settings_int[NCY]
-    periodic = settings_int[PERIODIC] != 0
-    for a in range(w):
-        for b in range(h):
-            c = cells.neighbour(x0 + a, y0 + b, ncx, ncy, periodic)
-            if c >= 0:
-                j = np.int64(cell_head[c])
-                if j >= 0:
-                    prefetch(P, j, 0)
-                    prefetch(cell_links, j, 0)
-                    prefetch(pred_t, j, 0)
+                continue
+            j = np.int64(cell_head[c])
+            if j >= 0:
+                prefetch(P, j, 0)
+                prefetch(cell_links, j, 0)
+                prefetch(pred_t, j, 0)
 
 
 # ----------------------------------------------------------------------------- contact clusters
@@ -690,7 +681,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
                 prefetch(P, partner_next, 8)
             if prefetch_cells:
                 scan_x, scan_y, scan_w, scan_h = next_scan(tags, pred_t, pred_i, settings_int, nxt)
-                prefetch_heads(cell_head, settings_int, scan_x, scan_y, scan_w, scan_h)
+                prefetch_scan(P, cell_head, cell_links, pred_t, settings_int, scan_x, scan_y, scan_w, scan_h, False)
         for q in range(size):
             k = np.int64(tags[q, CLUSTER])
             if repredict:
@@ -698,7 +689,7 @@ def run(P, tags, tlast, cell_head, cell_links, pred_t, pred_i, key, block_min, b
             if not predict_all:
                 queue.update(key, block_min, block_arg, tree_key, tree_block, pred_t, k)
         if prefetch_cells and nxt >= 0:  # the heads prefetched before this event's predictions, by now in cache
-            prefetch_members(P, cell_head, cell_links, pred_t, settings_int, scan_x, scan_y, scan_w, scan_h)
+            prefetch_scan(P, cell_head, cell_links, pred_t, settings_int, scan_x, scan_y, scan_w, scan_h, True)
         if predict_all:
             status = UNTIL
             break
