@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import granframe as gf
@@ -175,6 +175,7 @@ def test_non_spinning_slider_ends_at_five_sevenths():
 
 @settings(max_examples=25)
 @given(small_speed, small_speed, small_speed, small_speed)
+@example(0.0546875, 1e-05, 0.0, 0.0546875)  # nearly rolling: a loss of 1e-8 e0, booked to round-off of e0
 def test_slip_energy_loss_booked_to_kinetic_friction(vx, vy, awx, awy):
     v0, w0 = np.array([vx, vy]), np.array([awx, awy]) / A
     ts = slip_time(v0, w0)
@@ -183,9 +184,12 @@ def test_slip_energy_loss_booked_to_kinetic_friction(vx, vy, awx, awy):
     u0 = v0 - A * crossz(w0)
     sim.run(until=ts)  # the slip ends exactly now (its event is at t_s; the state is continuous)
     led = sim.ledger
-    assert led["kinetic_friction"] == pytest.approx(m * (u0 @ u0) / 7, rel=1e-9, abs=1e-22)
-    assert led["rolling_friction"] == pytest.approx(0.0, abs=1e-9 * m * (u0 @ u0) + 1e-22)
     e0 = 0.5 * m * (v0 @ v0) + 0.5 * Q * m * A * A * (w0 @ w0)
+    # the ledger books differences of kinetic energies, each known to a few ulps of e0: a slip of 1e-5 m/s
+    # under a sphere moving at 0.05 m/s loses 1e-8 of e0, and its booking is exact only to ~1e-16 e0
+    roundoff = 1e-15 * e0
+    assert led["kinetic_friction"] == pytest.approx(m * (u0 @ u0) / 7, rel=1e-9, abs=roundoff)
+    assert led["rolling_friction"] == pytest.approx(0.0, abs=1e-9 * m * (u0 @ u0) + roundoff)
     assert abs(led["balance"]) <= 1e-12 * e0 + 1e-25
     sim.run(until_rest=True)
     v1 = (5 * v0 + 2 * A * crossz(w0)) / 7
