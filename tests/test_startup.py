@@ -148,10 +148,12 @@ def test_import_leaves_what_no_simulation_needs_unloaded_and_numba_blas_as_numba
 def test_the_blas_probe_is_left_alone_once_numba_has_made_it():
     import numba.np.linalg as linalg
 
-    from granframe.core.startup import _blas_probe_deferred
+    from granframe.core.startup import _blas_probe_deferred, load_registries
 
+    load_registries()  # numba.np.arraymath is loaded: its probe is made (a cached import loads no registries)
+    assert "numba.np.arraymath" in sys.modules
     real = linalg.ensure_blas
-    with _blas_probe_deferred():  # granframe is imported: numba.np.arraymath is loaded already
+    with _blas_probe_deferred():
         assert linalg.ensure_blas is real
     assert linalg.ensure_blas is real
 
