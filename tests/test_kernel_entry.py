@@ -1,6 +1,10 @@
 """Kernels are compiled without numba's Python wrapper; calls from Python go to a separate Python entry."""
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 
@@ -67,11 +71,6 @@ print(json.dumps({"before": before, "after": cached_for_these_sources(user_kerne
 
 
 def test_a_kernel_counts_as_cached_only_for_the_sources_it_was_compiled_from(tmp_path):
-    import json
-    import os
-    import subprocess
-    import sys
-
     source = tmp_path / "user_kernel.py"
     source.write_text("from granframe.core.kernel import kernel\n\n\n@kernel\ndef twice(x):\n    return 2.0 * x\n")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nb"))

@@ -185,6 +185,18 @@ def predict_crossing(P, tags, pred_t, pred_i, settings, settings_int, i, t):
 
 
 @kernel(inline=True)
+def crossing_step(side):
+    """(dx, dy): the step from a cell to the next one through crossing side ``side`` (0 +x, 1 −x, 2 +y, 3 −y)."""
+    if side == 0:
+        return 1, 0
+    if side == 1:
+        return -1, 0
+    if side == 2:
+        return 0, 1
+    return 0, -1
+
+
+@kernel(inline=True)
 def move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, i):
     """Move sphere i into the cell beyond its crossing side; returns (cx, cy, dx, dy) of the new cell and step.
 
@@ -196,17 +208,7 @@ def move_across(P, tags, cell_head, cell_links, pred_i, settings, settings_int, 
     c = tags[i, CELL]
     cx = c % ncx
     cy = c // ncx
-    side = pred_i[i, SIDE]
-    dx = 0
-    dy = 0
-    if side == 0:
-        dx = 1
-    elif side == 1:
-        dx = -1
-    elif side == 2:
-        dy = 1
-    else:
-        dy = -1
+    dx, dy = crossing_step(pred_i[i, SIDE])
     cx += dx
     cy += dy
     if settings_int[PERIODIC] != 0:

@@ -366,14 +366,10 @@ def next_scan(tags, pred_t, pred_i, settings_int, k):
     cx = c % ncx
     cy = c // ncx
     if pred_t[k, CROSSING_TIME] < pred_t[k, EVENT_TIME]:
-        side = pred_i[k, SIDE]
-        if side == 0:
-            return cx + 2, cy - 1, 1, 3
-        if side == 1:
-            return cx - 2, cy - 1, 1, 3
-        if side == 2:
-            return cx - 1, cy + 2, 3, 1
-        return cx - 1, cy - 2, 3, 1
+        dx, dy = cells.crossing_step(pred_i[k, SIDE])
+        if dx != 0:
+            return cx + 2 * dx, cy - 1, 1, 3
+        return cx - 1, cy + 2 * dy, 3, 1
     return cx - 1, cy - 1, 3, 3
 
 
